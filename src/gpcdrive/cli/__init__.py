@@ -1,0 +1,1 @@
+"""The ``gpcdrive`` command line (click). Each command lives in its own module."""

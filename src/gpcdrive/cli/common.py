@@ -1,0 +1,141 @@
+"""Shared CLI machinery: config options, error handling, JSON output, atomic file writes.
+
+Exit codes: 0 ok, 1 computed but failed (e.g. ``--require-stable`` on an unstable design),
+2 bad input (one line on stderr naming the field and the allowed range; never a traceback).
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import os
+import sys
+import tempfile
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import click
+import numpy as np
+
+from gpcdrive import config as cfg
+from gpcdrive.errors import GpcdriveError
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_BAD_INPUT = 2
+
+
+def config_options(f: Callable[..., Any]) -> Callable[..., Any]:
+    """``--config FILE``, ``--preset NAME``, ``--set section.key=value`` (repeatable)."""
+    f = click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE",
+                     help="Override one config value (repeatable), e.g. --set gpc.Np=200.")(f)
+    f = click.option("--preset", default=None, metavar="NAME",
+                     help="Shipped preset (default kiel2010); see `gpcdrive config list`.")(f)
+    f = click.option("--config", "config_path", default=None, metavar="FILE",
+                     help="TOML configuration file.")(f)
+    return f
+
+
+def output_options(f: Callable[..., Any]) -> Callable[..., Any]:
+    """``--json``, ``--out DIR``, ``--quiet``."""
+    f = click.option("--quiet", is_flag=True, help="No progress bars or summaries.")(f)
+    f = click.option("--out", "out_dir", default=None, metavar="DIR",
+                     help="Directory for figures and data files.")(f)
+    f = click.option("--json", "as_json", is_flag=True,
+                     help="Print one JSON object on stdout.")(f)
+    return f
+
+
+def load_config(config_path: str | None, preset: str | None,
+                overrides: tuple[str, ...]) -> cfg.Config:
+    """Load and validate the configuration given by the common options."""
+    return cfg.load(config_path, preset, overrides)
+
+
+def handle_errors(f: Callable[..., Any]) -> Callable[..., Any]:
+    """Turn gpcdrive errors into one line on stderr and exit code 2; warnings to one line."""
+
+    @functools.wraps(f)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                result = f(*args, **kwargs)
+            except GpcdriveError as e:
+                _flush_warnings(caught)
+                click.echo(f"error: {e}", err=True)
+                sys.exit(EXIT_BAD_INPUT)
+            except ValueError as e:  # numerics rejecting a value: still bad input
+                _flush_warnings(caught)
+                click.echo(f"error: {e}", err=True)
+                sys.exit(EXIT_BAD_INPUT)
+        _flush_warnings(caught)
+        return result
+
+    return wrapper
+
+
+def _flush_warnings(caught: list[warnings.WarningMessage]) -> None:
+    seen = set()
+    for w in caught:
+        msg = f"warning: {w.message}"
+        if msg not in seen:
+            seen.add(msg)
+            click.echo(msg, err=True)
+
+
+def jsonable(x: Any) -> Any:
+    """Convert numpy values/arrays (and complex numbers as [re, im]) to JSON types."""
+    if isinstance(x, dict):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist())
+    if isinstance(x, complex | np.complexfloating):
+        return [float(x.real), float(x.imag)]
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, float | np.floating):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    return x
+
+
+def echo_json(obj: Any) -> None:
+    """Print one JSON object on stdout."""
+    click.echo(json.dumps(jsonable(obj), allow_nan=False))
+
+
+def prepare_out_dir(out_dir: str | None) -> Path | None:
+    """Create ``out_dir`` (if given) and check it is writable; error names ``--out``."""
+    if out_dir is None:
+        return None
+    p = Path(out_dir)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.NamedTemporaryFile(dir=p, prefix=".gpcdrive-probe-", delete=True)
+        probe.close()
+    except OSError as e:
+        raise GpcdriveError(f"--out {out_dir!r} is not a writable directory ({e.strerror})")
+    return p
+
+
+def atomic_write(path: Path, data: bytes | str) -> None:
+    """Write a file via a temporary file in the same directory and an atomic rename."""
+    path = Path(path)
+    mode = "wb" if isinstance(data, bytes) else "w"
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, mode) as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise

@@ -1,0 +1,30 @@
+"""``gpcdrive`` entry point: the command group and the registration of every command."""
+
+from __future__ import annotations
+
+import click
+
+from gpcdrive import __version__
+from gpcdrive.cli.config_cmd import config_group
+from gpcdrive.cli.design import design
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="gpcdrive")
+def cli() -> None:
+    """gpcdrive: GPC speed control for drives with resonant two-mass loads.
+
+    Design, analyse, simulate and deploy the Generalized Predictive Controller of
+    Hoffmann, Thomsen, Fuchs (2010). Every command takes --config FILE / --preset NAME and
+    --set section.key=value overrides; exit code 2 means bad input.
+    """
+
+
+cli.add_command(design)
+cli.add_command(config_group)
+# further commands register here, one line each
+
+
+def main() -> None:
+    """Console-script entry point."""
+    cli(prog_name="gpcdrive")

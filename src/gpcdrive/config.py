@@ -1,0 +1,427 @@
+"""Configuration: one TOML schema for every command, validated in one place.
+
+A configuration is a TOML document with the sections ``[plant] [control] [gpc] [sim] [pi]
+[analysis] [drive] [machine] [tune]``. Every key is declared once below (type, default, allowed
+range, unit, help text); :func:`validate` checks a whole document against it, so an error
+always names ``section.key``, the value and the allowed range — with a "did you mean" for
+misspelt keys. Presets are TOML files shipped in ``gpcdrive/presets``; ``--set
+section.key=value`` overrides apply on top.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from gpcdrive.design.gpc import GPCDesign, GPCSettings, Scaling, design_gpc
+from gpcdrive.errors import ConfigError
+from gpcdrive.plant.discrete import DiscreteModel, discretize
+from gpcdrive.plant.two_mass import TwoMassParams
+
+# ---- field declarations --------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Field:
+    """One configuration key.
+
+    kind: ``float``, ``int``, ``str``, ``bool``, ``floats`` (number or list of numbers),
+    ``polynomial`` (list of numbers), ``pairs`` (list of [t, value] pairs).
+    """
+
+    kind: str
+    default: Any
+    doc: str
+    unit: str = ""
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    choices: tuple[str, ...] = ()
+    optional: bool = False
+
+    def allowed(self) -> str:
+        """Human-readable allowed range."""
+        if self.kind == "str":
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        if self.kind == "bool":
+            return "true or false"
+        if self.kind == "pairs":
+            return "a list of [t_s, value] pairs with t_s >= 0 in increasing order"
+        if self.kind == "polynomial":
+            return "a list of numbers"
+        what = {"int": "an integer", "float": "a number", "floats": "a number or list of numbers"}
+        parts = []
+        if self.lo is not None:
+            parts.append(f"{'>' if self.lo_open else '>='} {self.lo:g}")
+        if self.hi is not None:
+            parts.append(f"{'<' if self.hi_open else '<='} {self.hi:g}")
+        rng = (" " + " and ".join(parts)) if parts else ""
+        unit = f" ({self.unit})" if self.unit else ""
+        return f"{what[self.kind]}{rng}{unit}"
+
+
+def _num(kind: str = "float", **kw: Any) -> Callable[..., Field]:
+    def make(default: Any, doc: str, unit: str = "", **more: Any) -> Field:
+        return Field(kind, default, doc, unit, **{**kw, **more})
+
+    return make
+
+
+pos = _num(lo=0.0, lo_open=True)
+nonneg = _num(lo=0.0)
+
+
+def _int(default: Any, doc: str, lo: int, hi: int, unit: str = "", **kw: Any) -> Field:
+    return Field("int", default, doc, unit, lo=lo, hi=hi, **kw)
+
+
+def _choice(default: str, doc: str, *choices: str) -> Field:
+    return Field("str", default, doc, choices=choices)
+
+
+SCHEMA: dict[str, dict[str, Field]] = {
+    "plant": {
+        "J_drive": pos(0.03338, "motor-side inertia incl. clutch", "kg m^2"),
+        "J_load": pos(0.12887, "load-side inertia incl. torque sensor and flywheel", "kg m^2"),
+        "c_T": pos(1700.0, "shaft stiffness (Table III prints 17000, a misprint: 1700 gives "
+                   "the measured 40.3 Hz)", "Nm/rad"),
+        "d_T": nonneg(0.15, "internal shaft damping", "Nm s/rad"),
+        "k_T": pos(1.71, "torque per A of i_sq* (assumed: 1.5 p (Lm/Lr) Psi_R = 1.5*2*0.95*0.6)",
+                   "Nm/A"),
+        "backlash_deg": nonneg(0.0, "total backlash gap of the clutch (paper: 0 to 10.51)",
+                               "deg", hi=360.0, hi_open=True),
+        "friction_coulomb_drive_Nm": nonneg(0.0, "Coulomb friction, motor side", "Nm"),
+        "friction_viscous_drive_Nms": nonneg(0.0, "viscous friction, motor side", "Nm s/rad"),
+        "friction_coulomb_load_Nm": nonneg(0.0, "Coulomb friction, load side", "Nm"),
+        "friction_viscous_load_Nms": nonneg(0.0, "viscous friction, load side", "Nm s/rad"),
+        "speed_rated_rad_s": pos(151.8, "rated motor speed for eq. (15) (5.5 kW 4-pole: "
+                                 "1450 rpm, assumed)", "rad/s"),
+        "torque_rated_Nm": pos(36.2, "rated motor torque for eq. (15) (5.5 kW / 151.8 rad/s, "
+                               "assumed)", "Nm"),
+    },
+    "control": {
+        "fs": pos(3000.0, "speed-control sampling frequency", "Hz", hi=1e7),
+        "dead_time": _int(1, "current-loop / PWM dead time d of eq. (5)", 0, 1000, "samples"),
+        "i_max": pos(8.0, "limit of the q-current reference i_sq*", "A"),
+    },
+    "gpc": {
+        "Np": _int(600, "prediction horizon N_p", 1, 1_000_000, "samples"),
+        "Nu": _int(1, "control horizon N_u (1 <= Nu <= N2 - N1 + 1)", 1, 1_000_000, "samples"),
+        "N1": _int(None, "minimum cost horizon (default max(d, 1), eq. 12)", 1, 1_000_000,
+                   "samples", optional=True),
+        "N2": _int(None, "maximum cost horizon (default Np, eq. 13)", 1, 1_000_000, "samples",
+                   optional=True),
+        "lam": Field("floats", 20.0, "control weighting lambda (scalar or Nu values)",
+                     "(scaled u)^-2", lo=0.0, lo_open=True),
+        "delta": Field("floats", 0.4, "command weighting delta (scalar or N2-N1+1 values)",
+                       "(scaled y)^-2", lo=0.0),
+        "tau": Field("float", 0.97, "T-filter root of eq. (19)", lo=0.0, hi=1.0, hi_open=True),
+        "T_order": _int(2, "T-filter order n of eq. (19)", 0, 20),
+        "T": Field("polynomial", None, "explicit monic stable T(z^-1) coefficients (overrides "
+                   "tau, T_order)", optional=True),
+        "scaling": _choice("si", "units the weights refer to: 'si' (rad/s, A) or 'pu'",
+                           "si", "pu"),
+        "speed_base_rad_s": pos(151.8, "base speed for scaling = 'pu'", "rad/s"),
+        "current_base_A": pos(8.0, "base current for scaling = 'pu'", "A"),
+    },
+    "sim": {
+        "t_end": pos(0.3, "simulated time", "s", hi=3600.0),
+        "w0": Field("float", 40.0, "initial speed and reference", "rad/s"),
+        "steps": Field("pairs", [[0.01, 50.0], [0.15, 40.0]],
+                       "reference steps [[t_s, w_rad_s], ...] from w0"),
+        "substeps": _int(10, "integration sub-steps per control period (RK4)", 1, 10_000),
+        "controller": _choice("gpc", "speed controller", "gpc", "pi"),
+        "current_loop": _choice("deadtime", "actuator model", "deadtime", "first_order"),
+        "drive": _choice("two_mass", "plant model: linear/nonlinear two-mass or full IM + "
+                         "R-FOC drive", "two_mass", "foc"),
+        "current_bandwidth_hz": pos(500.0, "bandwidth of the first-order current loop", "Hz"),
+        "load_steps": Field("pairs", [], "load-torque steps [[t_s, M_load_Nm], ...]"),
+        "noise_std_rad_s": nonneg(0.0, "white noise on the measured motor speed", "rad/s"),
+        "encoder_lines": _int(0, "encoder lines per revolution (0: ideal speed sensor)",
+                              0, 10_000_000),
+        "seed": _int(0, "noise seed", 0, 2**32 - 1),
+    },
+    "pi": {},
+    "analysis": {
+        "ratio_min": pos(0.5, "smallest J_load,real / J_load,nominal"),
+        "ratio_max": pos(1.5, "largest J_load,real / J_load,nominal"),
+        "ratio_points": _int(11, "points of the J_load ratio grid", 2, 10_000),
+        "freq_points": _int(2000, "points of the frequency grid up to Nyquist", 16, 1_000_000),
+    },
+    "drive": {},
+    "machine": {},
+    "tune": {},
+}
+"""Every configuration key. Sections without keys are reserved for later commands."""
+
+# ---- validation ------------------------------------------------------------------------------
+
+
+def _fail(key: str, value: Any, f: Field) -> ConfigError:
+    return ConfigError(f"{key} = {value!r} is invalid: allowed {f.allowed()}")
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def _check_range(key: str, v: float, f: Field) -> None:
+    ok = math.isfinite(v)
+    if ok and f.lo is not None:
+        ok = v > f.lo if f.lo_open else v >= f.lo
+    if ok and f.hi is not None:
+        ok = v < f.hi if f.hi_open else v <= f.hi
+    if not ok:
+        raise _fail(key, v, f)
+
+
+def check_value(key: str, value: Any, f: Field) -> Any:
+    """Validate and normalise one value; raise :class:`ConfigError` naming ``key``."""
+    if value is None:
+        if f.optional:
+            return None
+        raise _fail(key, value, f)
+    if f.kind == "float":
+        if not _is_number(value):
+            raise _fail(key, value, f)
+        _check_range(key, float(value), f)
+        return float(value)
+    if f.kind == "int":
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise _fail(key, value, f)
+        _check_range(key, value, f)
+        return value
+    if f.kind == "str":
+        if not isinstance(value, str) or value not in f.choices:
+            raise _fail(key, value, f)
+        return value
+    if f.kind == "bool":
+        if not isinstance(value, bool):
+            raise _fail(key, value, f)
+        return value
+    if f.kind == "floats":
+        vals = value if isinstance(value, list) else [value]
+        if not vals or not all(_is_number(v) for v in vals):
+            raise _fail(key, value, f)
+        for v in vals:
+            _check_range(key, float(v), f)
+        out = [float(v) for v in vals]
+        return out if isinstance(value, list) else out[0]
+    if f.kind == "polynomial":
+        if not isinstance(value, list) or not value or not all(_is_number(v) for v in value):
+            raise _fail(key, value, f)
+        if not all(math.isfinite(v) for v in value):
+            raise _fail(key, value, f)
+        return [float(v) for v in value]
+    if f.kind == "pairs":
+        return _check_pairs(key, value, f)
+    raise AssertionError(f"unknown field kind {f.kind}")  # schema bug, not user input
+
+
+def _check_pairs(key: str, value: Any, f: Field) -> list[list[float]]:
+    if not isinstance(value, list):
+        raise _fail(key, value, f)
+    out: list[list[float]] = []
+    last = -math.inf
+    for item in value:
+        if (not isinstance(item, list) or len(item) != 2
+                or not all(_is_number(v) and math.isfinite(v) for v in item)
+                or item[0] < 0 or item[0] < last):
+            raise _fail(key, value, f)
+        last = item[0]
+        out.append([float(item[0]), float(item[1])])
+    return out
+
+
+def _suggest(word: str, options: Iterable[str]) -> str:
+    m = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
+    return f" (did you mean {m[0]!r}?)" if m else ""
+
+
+def validate(doc: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """Check a whole document against :data:`SCHEMA`; return it complete with defaults."""
+    out: dict[str, dict[str, Any]] = {s: {k: f.default for k, f in fs.items()}
+                                      for s, fs in SCHEMA.items()}
+    for sec, body in doc.items():
+        if sec not in SCHEMA:
+            raise ConfigError(f"unknown config section [{sec}]{_suggest(sec, SCHEMA)}; "
+                              f"allowed: {', '.join(SCHEMA)}")
+        if not isinstance(body, Mapping):
+            raise ConfigError(f"[{sec}] must be a table of keys, got {body!r}")
+        for k, v in body.items():
+            if k not in SCHEMA[sec]:
+                raise ConfigError(f"unknown config key {sec}.{k}"
+                                  f"{_suggest(k, SCHEMA[sec])}")
+            out[sec][k] = check_value(f"{sec}.{k}", v, SCHEMA[sec][k])
+    _cross_checks(out)
+    return out
+
+
+def _cross_checks(c: dict[str, dict[str, Any]]) -> None:
+    s = c["sim"]
+    for key, name in (("steps", "reference"), ("load_steps", "load")):
+        for t, _ in s[key]:
+            if t > s["t_end"]:
+                raise ConfigError(f"sim.{key} = {s[key]!r} is invalid: a {name} step at "
+                                  f"t = {t} s lies after sim.t_end = {s['t_end']} s")
+    a = c["analysis"]
+    if a["ratio_min"] >= a["ratio_max"]:
+        raise ConfigError(f"analysis.ratio_min = {a['ratio_min']} is invalid: allowed a "
+                          f"number < analysis.ratio_max = {a['ratio_max']}")
+
+
+# ---- reading ---------------------------------------------------------------------------------
+
+
+def preset_names() -> list[str]:
+    """Names of the shipped presets."""
+    files = resources.files("gpcdrive.presets").iterdir()
+    return sorted(p.name[:-5] for p in files if p.name.endswith(".toml"))
+
+
+def load_preset(name: str) -> dict[str, Any]:
+    """The raw TOML document of a shipped preset."""
+    if name not in preset_names():
+        raise ConfigError(f"unknown preset {name!r}{_suggest(name, preset_names())}; "
+                          f"allowed: {', '.join(preset_names())}")
+    text = resources.files("gpcdrive.presets").joinpath(f"{name}.toml").read_text("utf-8")
+    return tomllib.loads(text)
+
+
+def load_file(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file (raw, not validated)."""
+    p = Path(path)
+    try:
+        text = p.read_text("utf-8")
+    except OSError as e:
+        raise ConfigError(f"--config {str(p)!r}: cannot read ({e.strerror})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"--config {str(p)!r}: malformed TOML ({e})") from None
+
+
+def parse_override(text: str) -> tuple[str, str, Any]:
+    """Parse ``section.key=value``; the value is TOML, or a bare string if not TOML."""
+    if "=" not in text:
+        raise ConfigError(f"--set {text!r} is invalid: allowed the form section.key=value")
+    lhs, rhs = text.split("=", 1)
+    parts = lhs.strip().split(".")
+    if len(parts) != 2 or not all(parts):
+        raise ConfigError(f"--set {text!r} is invalid: allowed the form section.key=value")
+    rhs = rhs.strip()
+    try:
+        value = tomllib.loads(f"v = {rhs}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = rhs
+    return parts[0], parts[1], value
+
+
+def merge(base: Mapping[str, Any], overrides: Iterable[tuple[str, str, Any]]) -> dict[str, Any]:
+    """Apply overrides ``(section, key, value)`` to a raw document (copy)."""
+    doc: dict[str, Any] = {s: dict(b) if isinstance(b, Mapping) else b for s, b in base.items()}
+    for sec, key, value in overrides:
+        body = doc.setdefault(sec, {})
+        if not isinstance(body, dict):
+            raise ConfigError(f"[{sec}] must be a table of keys, got {body!r}")
+        body[key] = value
+    return doc
+
+
+def load(path: str | Path | None = None, preset: str | None = None,
+         overrides: Iterable[str] = ()) -> Config:
+    """Load and validate a configuration: file (or preset, default ``kiel2010``) + overrides."""
+    if path is not None and preset is not None:
+        raise ConfigError("--config and --preset are mutually exclusive: give one")
+    raw = load_file(path) if path is not None else load_preset(preset or "kiel2010")
+    return Config(validate(merge(raw, [parse_override(o) for o in overrides])))
+
+
+# ---- the validated configuration -------------------------------------------------------------
+
+
+class Config:
+    """A validated configuration with builders for the objects of the chain."""
+
+    def __init__(self, data: dict[str, dict[str, Any]]) -> None:
+        self.data = data
+
+    def __getitem__(self, section: str) -> dict[str, Any]:
+        return self.data[section]
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> Config:
+        """A new validated config with ``{"section.key": value}`` changes."""
+        items = []
+        for k, v in overrides.items():
+            sec, key = k.split(".", 1)
+            items.append((sec, key, v))
+        return Config(validate(merge(self.data, items)))
+
+    def to_toml(self, comments: bool = True) -> str:
+        """The full configuration as TOML text, each key with its help as a comment."""
+        lines: list[str] = []
+        for sec, fields_ in SCHEMA.items():
+            if not fields_:
+                continue
+            lines.append(f"[{sec}]")
+            for key, f in fields_.items():
+                v = self.data[sec][key]
+                if comments:
+                    unit = f" [{f.unit}]" if f.unit else ""
+                    lines.append(f"# {f.doc}{unit}; allowed {f.allowed()}")
+                if v is None:
+                    lines.append(f"# {key} =  (unset: default)")
+                else:
+                    lines.append(f"{key} = {_toml_value(v)}")
+            lines.append("")
+        return "\n".join(lines)
+
+    # ---- builders of the chain's objects
+    def plant(self) -> TwoMassParams:
+        """:class:`~gpcdrive.plant.TwoMassParams` of ``[plant]``."""
+        p = self["plant"]
+        return TwoMassParams(p["J_drive"], p["J_load"], p["c_T"], p["d_T"], p["k_T"])
+
+    @property
+    def Ts(self) -> float:
+        """Sampling time 1/fs (s)."""
+        return 1.0 / self["control"]["fs"]
+
+    def model(self, plant: TwoMassParams | None = None) -> DiscreteModel:
+        """Design model (ZOH + dead time) of ``[plant]`` or of ``plant``."""
+        return discretize(plant or self.plant(), self.Ts, self["control"]["dead_time"])
+
+    def gpc_settings(self) -> GPCSettings:
+        """:class:`~gpcdrive.design.GPCSettings` of ``[gpc]``."""
+        g = self["gpc"]
+        scaling = (Scaling.per_unit(g["speed_base_rad_s"], g["current_base_A"])
+                   if g["scaling"] == "pu" else Scaling())
+        return GPCSettings(
+            N_p=g["Np"], N_u=g["Nu"], lam=g["lam"], delta=g["delta"], tau=g["tau"],
+            T_order=g["T_order"], T=g["T"], N1=g["N1"], N2=g["N2"], scaling=scaling,
+        )
+
+    def design(self, warn_unstable: bool = True) -> GPCDesign:
+        """The GPC design of this configuration."""
+        return design_gpc(self.model(), self.gpc_settings(), warn_unstable=warn_unstable)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return f'"{v}"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)

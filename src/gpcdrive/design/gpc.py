@@ -1,0 +1,370 @@
+"""The GPC law of the paper (eqs. 6-10) for the CARIMA model with T-filter (eqs. 1, 2, 19).
+
+Prediction (eq. 6) with the Diophantine equations::
+
+    T = E_j ΔA + z^-j F_j                 (deg E_j = j - 1)
+    E_j z^-d B = G_j T + z^-j Γ_j          (deg G_j = j - 1)
+    ŷ(t+j|t) = G_j Δu(t+j-1) + F_j y_f(t) + Γ_j Δu_f(t-1),   y_f = y/T, Δu_f = Δu/T
+
+The forced part ``G_j`` holds the step-response coefficients ``g_0 … g_{j-1}`` of
+``z^-d B / A`` (independent of T). The cost (eq. 9) with constant reference w over the horizon
+gives ``Δu(t) = Kᵀ (w - f)`` (eq. 10), f the free response.
+
+Nothing here builds an Np×Np matrix: ``F_j`` and ``Γ_j`` have closed forms in the impulse
+responses of T/ΔA and z^-d B/ΔA, so ``S = Σ K_j F_j`` and ``Γ̄ = Σ K_j Γ_j`` are short
+convolutions of ``n`` dot products of length Np — O(Np·n) work. For ``N_u > 1`` the
+``N_u×N_u`` normal matrix costs O(Np·N_u²).
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+import warnings
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from gpcdrive import poly
+from gpcdrive.design.rst import RST
+from gpcdrive.errors import ParameterError, UnstableDesignWarning
+from gpcdrive.plant.discrete import DiscreteModel
+from gpcdrive.plant.two_mass import check_positive
+
+MAX_HORIZON = 1_000_000
+
+
+def _check_int(field_name: str, value: object, lo: int, hi: int) -> int:
+    if isinstance(value, bool):
+        raise ParameterError(field_name, value, f"an integer in [{lo}, {hi}]")
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    try:
+        v = operator.index(value)  # type: ignore[arg-type]
+    except TypeError:
+        raise ParameterError(field_name, value, f"an integer in [{lo}, {hi}]") from None
+    if not lo <= v <= hi:
+        raise ParameterError(field_name, value, f"an integer in [{lo}, {hi}]")
+    return v
+
+
+def t_filter(tau: float, order: int) -> np.ndarray:
+    """The T-filter of eq. (19): ``(1 - τ z^-1)^n`` with ``0 <= τ < 1``, ``n >= 0``."""
+    t = float(tau) if not isinstance(tau, bool) else math.nan
+    if not (math.isfinite(t) and 0.0 <= t < 1.0):
+        raise ParameterError("gpc.tau", tau, "a number in [0, 1)")
+    n = _check_int("gpc.T_order", order, 0, 20)
+    return poly.mul(*([[1.0, -t]] * n)) if n else np.array([1.0])
+
+
+def _check_T(T: ArrayLike) -> np.ndarray:
+    try:
+        Tp = poly.as_poly(T)
+    except (TypeError, ValueError):
+        raise ParameterError("gpc.T", T, "a monic stable polynomial [1, t1, ...]") from None
+    if not np.all(np.isfinite(Tp)) or Tp[0] != 1.0:
+        raise ParameterError("gpc.T", list(map(float, Tp)), "a monic polynomial (T[0] = 1)")
+    r = poly.roots_z(Tp)
+    if r.size and np.max(np.abs(r)) >= 1.0:
+        raise ParameterError(
+            "gpc.T", list(map(float, Tp)), "a stable polynomial (all roots |z| < 1)"
+        )
+    return Tp
+
+
+def _weights(field_name: str, value: ArrayLike, n: int, strict: bool) -> np.ndarray:
+    """A weight sequence of length ``n`` from a scalar or a sequence."""
+    try:
+        w = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(field_name, value, "a number or a list of numbers") from None
+    lo = "> 0" if strict else ">= 0 (at least one > 0)"
+    if w.ndim == 0:
+        if not (np.isfinite(w) and w > 0):
+            raise ParameterError(field_name, float(w), "a finite number > 0")
+        return np.full(n, float(w))
+    if w.ndim != 1 or w.size != n:
+        raise ParameterError(field_name, value, f"a number or a list of {n} numbers {lo}")
+    ok = np.all(np.isfinite(w)) and (np.all(w > 0) if strict else (np.all(w >= 0) and w.any()))
+    if not ok:
+        raise ParameterError(field_name, w.tolist(), f"finite numbers {lo}")
+    return w.astype(float)
+
+
+@dataclass(frozen=True)
+class Scaling:
+    """Signal scaling for the design: weights act on ``y / y_base`` and ``u / u_base``.
+
+    ``Scaling()`` (SI, both bases 1) is the default: δ multiplies (rad/s)² and λ multiplies A².
+    ``Scaling.per_unit(speed_base, current_base)`` designs in per-unit. The designed controller
+    (K, R, S, reference gain) is always returned in SI units.
+    """
+
+    y_base: float = 1.0
+    u_base: float = 1.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "y_base", check_positive("gpc.y_base", self.y_base))
+        object.__setattr__(self, "u_base", check_positive("gpc.u_base", self.u_base))
+
+    @classmethod
+    def per_unit(cls, speed_base_rad_s: float, current_base_A: float) -> Scaling:
+        """Per-unit scaling with base speed (rad/s) and base current (A)."""
+        return cls(speed_base_rad_s, current_base_A)
+
+    @property
+    def gain(self) -> float:
+        """Factor u_base / y_base that maps controller gains from scaled to SI."""
+        return self.u_base / self.y_base
+
+
+@dataclass(frozen=True)
+class GPCSettings:
+    """GPC tuning parameters (paper Table I).
+
+    Parameters
+    ----------
+    N_p : int
+        Prediction horizon (samples).
+    N_u : int
+        Control horizon, ``1 <= N_u <= N2 - N1 + 1``.
+    lam : float or sequence
+        Control weighting λ(j), j = 1..N_u (> 0), in units of the (scaled) u squared.
+    delta : float or sequence
+        Command weighting δ(j), j = N1..N2 (> 0; a sequence may hold zeros).
+    T : sequence, optional
+        Filter polynomial (monic, stable). Default ``(1 - tau z^-1)^T_order``.
+    tau, T_order : float, int
+        Parameters of eq. (19) when ``T`` is not given.
+    N1, N2 : int, optional
+        Cost horizons; default ``N1 = max(d, 1)`` (eq. 12), ``N2 = N_p`` (eq. 13).
+    scaling : Scaling
+        Signal scaling the weights refer to (default SI).
+    """
+
+    N_p: int = 600
+    N_u: int = 1
+    lam: float | tuple[float, ...] = 20.0
+    delta: float | tuple[float, ...] = 0.4
+    tau: float = 0.97
+    T_order: int = 2
+    T: tuple[float, ...] | None = None
+    N1: int | None = None
+    N2: int | None = None
+    scaling: Scaling = field(default_factory=Scaling)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "N_p", _check_int("gpc.Np", self.N_p, 1, MAX_HORIZON))
+        if self.N1 is not None:
+            object.__setattr__(self, "N1", _check_int("gpc.N1", self.N1, 1, self.N_p))
+        if self.N2 is not None:
+            lo = self.N1 if self.N1 is not None else 1
+            object.__setattr__(self, "N2", _check_int("gpc.N2", self.N2, lo, self.N_p))
+        object.__setattr__(self, "N_u", _check_int("gpc.Nu", self.N_u, 1, MAX_HORIZON))
+        if self.T is None:
+            Tp = t_filter(self.tau, self.T_order)
+        else:
+            Tp = _check_T(self.T)
+        object.__setattr__(self, "T", tuple(float(c) for c in Tp))
+        for name in ("lam", "delta"):
+            v = getattr(self, name)
+            if np.ndim(v):
+                object.__setattr__(self, name, tuple(float(c) for c in np.asarray(v, float)))
+
+    def horizons(self, d: int) -> tuple[int, int]:
+        """``(N1, N2)`` for a model with dead time ``d``, validated."""
+        N1 = self.N1 if self.N1 is not None else max(d, 1)
+        if N1 > self.N_p:
+            raise ParameterError("gpc.Np", self.N_p, f"an integer >= N1 = {N1}")
+        N2 = self.N2 if self.N2 is not None else self.N_p
+        if N2 < N1:
+            raise ParameterError("gpc.N2", N2, f"an integer in [N1 = {N1}, Np = {self.N_p}]")
+        if self.N_u > N2 - N1 + 1:
+            raise ParameterError("gpc.Nu", self.N_u, f"an integer in [1, N2 - N1 + 1 = {N2 - N1 + 1}]")
+        return N1, N2
+
+    def replace(self, **changes: object) -> GPCSettings:
+        """A copy with some fields changed (validated again)."""
+        vals = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        if ("tau" in changes or "T_order" in changes) and "T" not in changes:
+            vals["T"] = None
+        vals.update(changes)
+        return GPCSettings(**vals)  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True, eq=False)
+class GPCDesign:
+    """A designed GPC: the gain vector K of eq. (10) and everything the runtime needs.
+
+    All gains are in SI units (u in A, y and w in rad/s) whatever the design scaling.
+
+    Attributes
+    ----------
+    model : DiscreteModel
+        The design model (SI units).
+    settings : GPCSettings
+    N1, N2 : int
+        Cost horizons used.
+    T : ndarray
+        Filter polynomial.
+    g : ndarray
+        Step-response coefficients g_0 … g_{N2-1} of ``z^-d B/A`` in SI (rad/s per A).
+    K : ndarray
+        Gain vector (N2 - N1 + 1,), Δu(t) = Kᵀ(w - f), SI (A per rad/s).
+    S : ndarray
+        ``Σ K_j F_j``: the polynomial multiplying y in the RST form (SI).
+    Gamma : ndarray
+        ``Σ K_j Γ_j``: the polynomial multiplying Δu_f(t-1) in the free response.
+    """
+
+    model: DiscreteModel
+    settings: GPCSettings
+    N1: int
+    N2: int
+    T: np.ndarray
+    g: np.ndarray
+    K: np.ndarray
+    S: np.ndarray
+    Gamma: np.ndarray
+
+    @property
+    def reference_gain(self) -> float:
+        """ΣK_j: gain on the (constant) reference w."""
+        return float(np.sum(self.K))
+
+    @property
+    def Ts(self) -> float:
+        """Sampling time (s)."""
+        return self.model.Ts
+
+    @property
+    def R(self) -> np.ndarray:
+        """``R = T + z^-1 Γ̄`` (monic): the polynomial multiplying Δu in the RST form."""
+        return poly.add(self.T, poly.shift(self.Gamma, 1))
+
+    @cached_property
+    def rst(self) -> RST:
+        """The exact RST form of this design (paper Fig. 4a)."""
+        return RST(R=self.R, S=self.S, T=self.T, reference_gain=self.reference_gain,
+                   model=self.model)
+
+    def free_response_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(F, Γ)``: rows ``F_j``, ``Γ_j`` for j = N1..N2 (the literal law needs them).
+
+        This is O(Np·n) memory; the design itself never forms them.
+        """
+        m = _Series.of(self.model, self.T, self.N2)
+        return m.F_rows(self.N1, self.N2), m.Gamma_rows(self.N1, self.N2)
+
+    def predict_free(self, y_f_hist: np.ndarray, du_f_hist: np.ndarray) -> np.ndarray:
+        """Free response f_j, j = N1..N2, from ``[y_f(t), y_f(t-1), …]`` and
+        ``[Δu_f(t-1), Δu_f(t-2), …]`` (histories at least as long as F and Γ rows)."""
+        F, G = self.free_response_matrices()
+        return F @ np.asarray(y_f_hist)[: F.shape[1]] + G @ np.asarray(du_f_hist)[: G.shape[1]]
+
+
+@dataclass(frozen=True)
+class _Series:
+    """Impulse responses behind the closed forms of F_j and Γ_j."""
+
+    At: np.ndarray  # ΔA
+    Bbar: np.ndarray  # z^-d B
+    T: np.ndarray
+    h: np.ndarray  # series of T / ΔA
+    p: np.ndarray  # series of z^-d B / ΔA (step response of z^-d B / A)
+    nF: int
+    nG: int
+
+    @classmethod
+    def of(cls, model: DiscreteModel, T: np.ndarray, N2: int) -> _Series:
+        At = poly.mul(model.A, poly.DELTA)
+        Bbar = model.B_delayed
+        nF = max(At.size - 1, T.size - 1, 1)
+        nG = max(Bbar.size - 1, T.size - 1, 1)
+        n = N2 + max(nF, nG) + 1
+        return cls(At, Bbar, T, poly.series(T, At, n), poly.series(Bbar, At, n), nF, nG)
+
+    @staticmethod
+    def _shifted_dots(K: np.ndarray, x: np.ndarray, N1: int, n: int) -> np.ndarray:
+        """c_s = Σ_j K_j x_{j+s}, s = 0..n-1, j = N1..N1+len(K)-1."""
+        N = K.size
+        return np.array([K @ x[N1 + s : N1 + s + N] for s in range(n)])
+
+    def S_Gamma(self, K: np.ndarray, N1: int) -> tuple[np.ndarray, np.ndarray]:
+        """``Σ K_j F_j`` and ``Σ K_j Γ_j`` in O(Np·n)."""
+        ch = self._shifted_dots(K, self.h, N1, max(self.nF, self.nG))
+        cp = self._shifted_dots(K, self.p, N1, self.nG)
+        S = np.convolve(self.At, ch[: self.nF])[: self.nF]
+        G = (np.convolve(self.T, cp)[: self.nG]
+             - np.convolve(self.Bbar, ch[: self.nG])[: self.nG])
+        return S, G
+
+    def _rows(self, N1: int, N2: int, n: int, terms: list[tuple[np.ndarray, np.ndarray]]):
+        j = np.arange(N1, N2 + 1)[:, None]
+        k = np.arange(n)[None, :]
+        out = np.zeros((j.size, n))
+        for coeffs, x in terms:
+            for i, c in enumerate(coeffs):
+                if c != 0.0:
+                    out += np.where(k >= i, c * x[np.maximum(j + k - i, 0)], 0.0)
+        return out
+
+    def F_rows(self, N1: int, N2: int) -> np.ndarray:
+        """F_{j,k} = Σ_{i<=k} (ΔA)_i h_{j+k-i}."""
+        return self._rows(N1, N2, self.nF, [(self.At, self.h)])
+
+    def Gamma_rows(self, N1: int, N2: int) -> np.ndarray:
+        """Γ_{j,k} = Σ_{i<=k} T_i p_{j+k-i} - Σ_{i<=k} B̄_i h_{j+k-i}."""
+        return self._rows(N1, N2, self.nG, [(self.T, self.p), (-self.Bbar, self.h)])
+
+
+def prediction_matrix(g: np.ndarray, N1: int, N2: int, N_u: int) -> np.ndarray:
+    """Forced-response matrix: row j (= N1..N2), column k (= 0..N_u-1) holds g_{j-1-k}."""
+    j = np.arange(N1, N2 + 1)[:, None]
+    k = np.arange(N_u)[None, :]
+    idx = j - 1 - k
+    return np.where(idx >= 0, g[np.maximum(idx, 0)], 0.0)
+
+
+def gain_vector(g: np.ndarray, N1: int, N2: int, N_u: int, delta: np.ndarray,
+                lam: np.ndarray) -> np.ndarray:
+    """First row of ``(GᵀδG + λ)^-1 Gᵀδ``: the receding-horizon gain K of eq. (10)."""
+    if N_u == 1:
+        gc = g[N1 - 1 : N2]
+        return delta * gc / (float(np.sum(delta * gc * gc)) + lam[0])
+    G = prediction_matrix(g, N1, N2, N_u)
+    M = G.T @ (delta[:, None] * G) + np.diag(lam)
+    x = np.linalg.solve(M.T, np.eye(N_u)[0])
+    return (G @ x) * delta
+
+
+def design_gpc(model: DiscreteModel, settings: GPCSettings | None = None, *,
+               warn_unstable: bool = True) -> GPCDesign:
+    """Design the GPC of eq. (10) for ``model`` and compute its exact RST form.
+
+    Warns with :class:`UnstableDesignWarning` when the nominal closed loop is unstable.
+    """
+    s = settings if settings is not None else GPCSettings()
+    N1, N2 = s.horizons(model.d)
+    N = N2 - N1 + 1
+    delta = _weights("gpc.delta", s.delta, N, strict=False)
+    lam = _weights("gpc.lam", s.lam, s.N_u, strict=True)
+    T = np.asarray(s.T, dtype=float)
+    scaled = model.scaled(s.scaling.y_base, s.scaling.u_base)
+    ser = _Series.of(scaled, T, N2)
+    g_scaled = ser.p[:N2]
+    K = gain_vector(g_scaled, N1, N2, s.N_u, delta, lam)
+    S, Gam = ser.S_Gamma(K, N1)
+    kk = s.scaling.gain
+    des = GPCDesign(
+        model=model, settings=s, N1=N1, N2=N2, T=T,
+        g=g_scaled / kk, K=K * kk, S=S * kk, Gamma=Gam,
+    )
+    if warn_unstable and not des.rst.stable:
+        warnings.warn(
+            f"nominal closed loop is unstable: max |pole| = {des.rst.max_pole_magnitude:.6f}",
+            UnstableDesignWarning, stacklevel=2,
+        )
+    return des

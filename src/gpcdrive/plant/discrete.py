@@ -1,0 +1,143 @@
+"""ZOH discretisation (paper eq. 4) with the current loop as a dead time of d samples (eq. 5).
+
+The discrete model is the deterministic part of the CARIMA model (eq. 1)::
+
+    A(z^-1) y(t) = z^-d B(z^-1) u(t-1)
+
+so the transfer function from u to y is ``z^-(d+1) B(z^-1) / A(z^-1)``: one sample from the
+zero-order hold and d samples of current-loop / PWM dead time.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from gpcdrive import poly
+from gpcdrive.errors import ParameterError, TimebaseError
+from gpcdrive.plant.two_mass import TwoMassParams, check_positive
+
+
+def check_dead_time(value: object, field: str = "control.dead_time") -> int:
+    """Return a dead time in samples as int (integer >= 0), else raise ParameterError."""
+    if isinstance(value, bool):
+        raise ParameterError(field, value, "an integer >= 0 (samples)")
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    try:
+        d = operator.index(value)  # type: ignore[arg-type]
+    except TypeError:
+        raise ParameterError(field, value, "an integer >= 0 (samples)") from None
+    if d < 0 or d > 1000:
+        raise ParameterError(field, value, "an integer in [0, 1000] (samples)")
+    return d
+
+
+@dataclass(frozen=True)
+class DiscreteModel:
+    """Discrete plant ``A(z^-1) y(t) = z^-d B(z^-1) u(t-1)`` with sampling time ``Ts``.
+
+    Parameters
+    ----------
+    A : ndarray
+        Monic denominator, ascending powers of z^-1.
+    B : ndarray
+        Numerator, ascending powers of z^-1 (``B[0]`` multiplies u(t-1-d)).
+    d : int
+        Dead time (samples).
+    Ts : float
+        Sampling time (s), always > 0.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    d: int
+    Ts: float
+
+    def __post_init__(self) -> None:
+        A = poly.as_poly(self.A)
+        if A[0] != 1.0:
+            raise ParameterError("A[0]", float(A[0]), "1 (A must be monic)")
+        if not np.all(np.isfinite(A)) or not np.all(np.isfinite(poly.as_poly(self.B))):
+            raise ParameterError("A, B", "non-finite", "finite coefficients")
+        object.__setattr__(self, "A", A)
+        object.__setattr__(self, "B", poly.as_poly(self.B))
+        object.__setattr__(self, "d", check_dead_time(self.d))
+        object.__setattr__(self, "Ts", check_positive("Ts", self.Ts))
+
+    @property
+    def fs(self) -> float:
+        """Sampling frequency (Hz)."""
+        return 1.0 / self.Ts
+
+    @property
+    def B_delayed(self) -> np.ndarray:
+        """``z^-d B(z^-1)``: numerator of the model in the form A y(t) = B̄ u(t-1)."""
+        return poly.shift(self.B, self.d)
+
+    @property
+    def num(self) -> np.ndarray:
+        """Full numerator ``z^-(d+1) B(z^-1)`` of y/u (ascending powers of z^-1)."""
+        return poly.shift(self.B, self.d + 1)
+
+    def check_timebase(self, Ts: float) -> None:
+        """Raise :class:`TimebaseError` unless ``Ts`` equals this model's sampling time."""
+        if not math.isclose(Ts, self.Ts, rel_tol=1e-12, abs_tol=0.0):
+            raise TimebaseError(f"sampling times differ: {Ts!r} s vs {self.Ts!r} s")
+
+    def scaled(self, y_base: float, u_base: float) -> DiscreteModel:
+        """The model in scaled units y/y_base, u/u_base (B multiplied by u_base / y_base)."""
+        yb = check_positive("y_base", y_base)
+        ub = check_positive("u_base", u_base)
+        return DiscreteModel(self.A, self.B * (ub / yb), self.d, self.Ts)
+
+    def with_dead_time(self, d: int) -> DiscreteModel:
+        """The same model with another dead time."""
+        return DiscreteModel(self.A, self.B, d, self.Ts)
+
+    def step_response(self, n: int) -> np.ndarray:
+        """Output y(0..n-1) for a unit step of u applied at t = 0 (y(0) = 0)."""
+        return poly.series(self.num, poly.mul(self.A, poly.DELTA), n)
+
+    def to_control(self):  # -> control.TransferFunction
+        """python-control ``TransferFunction`` with ``dt = Ts`` (positive powers of z)."""
+        import control  # python-control is a dependency; imported lazily: it is slow to load
+
+        num, den = self.num, self.A
+        n = max(num.size, den.size)
+        return control.tf(np.pad(num, (0, n - num.size)), np.pad(den, (0, n - den.size)), self.Ts)
+
+
+def discretize(plant: TwoMassParams, Ts: float, d: int = 1) -> DiscreteModel:
+    """ZOH discretisation of ``k_T·G(s)`` (eq. 3, 4) with a dead time of ``d`` samples (eq. 5).
+
+    A(z^-1) is built from the exact z-plane poles ``exp(s_i Ts)`` of the continuous system
+    (so the integrator pole sits exactly at z = 1); B(z^-1) follows from the Markov parameters
+    ``C Φ^(k-1) Γ`` of the matrix-exponential ZOH, ``z^-1 B = A · H``.
+    """
+    Ts = check_positive("Ts", Ts)
+    d = check_dead_time(d)
+    Ac, Bc, Cc, _ = plant.state_space()
+    n = Ac.shape[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n] = Ac
+    M[:n, n:] = Bc
+    E = expm(M * Ts)
+    Phi, Gam = E[:n, :n], E[:n, n:]
+    # continuous poles: s = 0 and the roots of J_d J_l s^2 + d_T J s + c_T J
+    s_res = np.roots([plant.J_drive * plant.J_load, plant.d_T * plant.J_total,
+                      plant.c_T * plant.J_total])
+    z_poles = np.concatenate([[1.0 + 0j], np.exp(s_res * Ts)])
+    A = np.real(np.poly(z_poles))
+    # Markov parameters h_k = C Phi^(k-1) Gam, k = 1..n
+    h = np.zeros(n + 1)
+    x = Gam.copy()
+    for k in range(1, n + 1):
+        h[k] = float((Cc @ x)[0, 0])
+        x = Phi @ x
+    full = np.convolve(A, h)[: n + 1]  # = z^-1 B  (full[0] == 0)
+    return DiscreteModel(A=A, B=full[1:], d=d, Ts=Ts)

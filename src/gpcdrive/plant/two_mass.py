@@ -1,0 +1,172 @@
+"""Two-inertia torsional oscillation model (paper Fig. 1, Fig. 2a, eq. 3).
+
+Motor (drive) inertia ``J_drive`` and load inertia ``J_load`` coupled by a shaft with stiffness
+``c_T`` and internal damping ``d_T``. Input: q-current reference i_sq* [A] (torque
+``k_T·i_sq*``); output: motor speed [rad/s].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from gpcdrive.errors import ParameterError
+
+
+def check_positive(field: str, value: float) -> float:
+    """Return ``value`` as float if finite and > 0, else raise :class:`ParameterError`."""
+    v = _as_float(field, value)
+    if not v > 0.0:
+        raise ParameterError(field, value, "a finite number > 0")
+    return v
+
+
+def check_nonnegative(field: str, value: float) -> float:
+    """Return ``value`` as float if finite and >= 0, else raise :class:`ParameterError`."""
+    v = _as_float(field, value)
+    if not v >= 0.0:
+        raise ParameterError(field, value, "a finite number >= 0")
+    return v
+
+
+def _as_float(field: str, value: object) -> float:
+    if isinstance(value, bool):
+        raise ParameterError(field, value, "a finite number")
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ParameterError(field, value, "a finite number") from None
+    if not math.isfinite(v):
+        raise ParameterError(field, value, "a finite number")
+    return v
+
+
+@dataclass(frozen=True)
+class TwoMassParams:
+    """Parameters of the two-inertia system, SI units.
+
+    Parameters
+    ----------
+    J_drive : float
+        Motor-side inertia incl. clutch (kg m²).
+    J_load : float
+        Load-side inertia incl. torque sensor and flywheel (kg m²).
+    c_T : float
+        Torsional shaft stiffness (Nm/rad).
+    d_T : float
+        Internal shaft damping (Nm s/rad).
+    k_T : float
+        Torque per unit of the q-current reference (Nm/A).
+    """
+
+    J_drive: float
+    J_load: float
+    c_T: float
+    d_T: float
+    k_T: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("J_drive", "J_load", "c_T", "k_T"):
+            object.__setattr__(self, name, check_positive(f"plant.{name}", getattr(self, name)))
+        object.__setattr__(self, "d_T", check_nonnegative("plant.d_T", self.d_T))
+
+    # ---- alternate constructors -------------------------------------------------------
+    @classmethod
+    def kiel2010(cls) -> TwoMassParams:
+        """The test bench of Hoffmann, Thomsen, Fuchs (2010), Table III.
+
+        ``c_T = 1700`` Nm/rad instead of the printed 17000: 1700 gives the measured resonance of
+        40.3 Hz, 17000 would give 127 Hz (a misprint). ``k_T = 1.71`` Nm/A is an assumption
+        (1.5·p·(L_m/L_r)·Ψ_R with p = 2, L_m/L_r = 0.95, Ψ_R = 0.6 Vs); the paper does not give it.
+        """
+        return cls(J_drive=0.03338, J_load=0.12887, c_T=1700.0, d_T=0.15, k_T=1.71)
+
+    def replace(self, **changes: float) -> TwoMassParams:
+        """A copy with some fields changed (validated again)."""
+        vals = {f.name: getattr(self, f.name) for f in fields(self)}
+        vals.update(changes)
+        return TwoMassParams(**vals)
+
+    def with_load_ratio(self, ratio: float) -> TwoMassParams:
+        """A copy with ``J_load`` multiplied by ``ratio`` (J_load,real / J_load,nominal)."""
+        return self.replace(J_load=self.J_load * check_positive("ratio", ratio))
+
+    # ---- derived quantities -----------------------------------------------------------
+    @property
+    def J_total(self) -> float:
+        """Total inertia J_drive + J_load (kg m²)."""
+        return self.J_drive + self.J_load
+
+    @property
+    def resonance_rad_s(self) -> float:
+        """Undamped resonance ω_res = sqrt(c_T (J_drive + J_load) / (J_drive J_load)) (rad/s)."""
+        return math.sqrt(self.c_T * self.J_total / (self.J_drive * self.J_load))
+
+    @property
+    def antiresonance_rad_s(self) -> float:
+        """Undamped antiresonance ω_ares = sqrt(c_T / J_load) (rad/s)."""
+        return math.sqrt(self.c_T / self.J_load)
+
+    @property
+    def resonance_hz(self) -> float:
+        """Resonance frequency (Hz)."""
+        return self.resonance_rad_s / (2 * math.pi)
+
+    @property
+    def antiresonance_hz(self) -> float:
+        """Antiresonance frequency (Hz)."""
+        return self.antiresonance_rad_s / (2 * math.pi)
+
+    @property
+    def resonance_damping(self) -> float:
+        """Damping ratio of the resonant pole pair, d_T ω_res / (2 c_T)."""
+        return self.d_T * self.resonance_rad_s / (2 * self.c_T)
+
+    def tf_coefficients(self) -> tuple[np.ndarray, np.ndarray]:
+        """Continuous transfer function k_T·G(s) of eq. (3) from i_sq* (A) to motor speed (rad/s).
+
+        Returns ``(num, den)`` in descending powers of s (scipy convention)::
+
+            k_T (J_load s² + d_T s + c_T)
+            ------------------------------------------------------
+            s (J_drive J_load s² + d_T J_total s + c_T J_total)
+        """
+        num = self.k_T * np.array([self.J_load, self.d_T, self.c_T])
+        den = np.array(
+            [self.J_drive * self.J_load, self.d_T * self.J_total, self.c_T * self.J_total, 0.0]
+        )
+        return num, den
+
+    def state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """State-space form with states (motor speed, load speed, twist) and input i_sq*.
+
+        ``x = [ω_drive, ω_load, Δα]``, ``Δα = ∫(ω_drive - ω_load) dt``, output ω_drive.
+        """
+        Jd, Jl, c, d, k = self.J_drive, self.J_load, self.c_T, self.d_T, self.k_T
+        A = np.array(
+            [[-d / Jd, d / Jd, -c / Jd], [d / Jl, -d / Jl, c / Jl], [1.0, -1.0, 0.0]]
+        )
+        B = np.array([[k / Jd], [0.0], [0.0]])
+        C = np.array([[1.0, 0.0, 0.0]])
+        D = np.zeros((1, 1))
+        return A, B, C, D
+
+    def time_constants(self, speed_rated_rad_s: float, torque_rated_Nm: float) -> dict[str, float]:
+        """Mechanical time constants of eq. (15) (s).
+
+        ``T_Drive = J_drive N_N / M_N``, ``T_Load = J_load N_N / M_N``, ``T_C = M_N / (c_T N_N)``.
+        """
+        n = check_positive("speed_rated_rad_s", speed_rated_rad_s)
+        m = check_positive("torque_rated_Nm", torque_rated_Nm)
+        return {
+            "T_drive": self.J_drive * n / m,
+            "T_load": self.J_load * n / m,
+            "T_C": m / (self.c_T * n),
+        }
+
+    def n_p_min(self, Ts: float, speed_rated_rad_s: float, torque_rated_Nm: float) -> int:
+        """Minimum prediction horizon of eq. (16): max(T_Drive, T_Load, T_C) / Ts, rounded up."""
+        tc = self.time_constants(speed_rated_rad_s, torque_rated_Nm)
+        return int(math.ceil(max(tc.values()) / check_positive("Ts", Ts) - 1e-9))

@@ -1,0 +1,1 @@
+"""Closed-loop simulation: numba kernels (``kernels``, ``mechanics``) and the scenario API."""

@@ -63,17 +63,15 @@ def handle_errors(f: Callable[..., Any]) -> Callable[..., Any]:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                result = f(*args, **kwargs)
-            except GpcdriveError as e:
+                return f(*args, **kwargs)
+            except (GpcdriveError, ValueError) as e:
+                # ValueError: the numerics rejecting a value is still bad input
                 _flush_warnings(caught)
+                caught.clear()
                 click.echo(f"error: {e}", err=True)
                 sys.exit(EXIT_BAD_INPUT)
-            except ValueError as e:  # numerics rejecting a value: still bad input
+            finally:
                 _flush_warnings(caught)
-                click.echo(f"error: {e}", err=True)
-                sys.exit(EXIT_BAD_INPUT)
-        _flush_warnings(caught)
-        return result
 
     return wrapper
 
@@ -122,7 +120,9 @@ def prepare_out_dir(out_dir: str | None) -> Path | None:
         probe = tempfile.NamedTemporaryFile(dir=p, prefix=".gpcdrive-probe-", delete=True)
         probe.close()
     except OSError as e:
-        raise GpcdriveError(f"--out {out_dir!r} is not a writable directory ({e.strerror})")
+        raise GpcdriveError(
+            f"--out {out_dir!r} is not a writable directory ({e.strerror})"
+        ) from None
     return p
 
 

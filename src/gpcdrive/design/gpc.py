@@ -182,7 +182,8 @@ class GPCSettings:
         if N2 < N1:
             raise ParameterError("gpc.N2", N2, f"an integer in [N1 = {N1}, Np = {self.N_p}]")
         if self.N_u > N2 - N1 + 1:
-            raise ParameterError("gpc.Nu", self.N_u, f"an integer in [1, N2 - N1 + 1 = {N2 - N1 + 1}]")
+            raise ParameterError("gpc.Nu", self.N_u,
+                                 f"an integer in [1, N2 - N1 + 1 = {N2 - N1 + 1}]")
         return N1, N2
 
     def replace(self, **changes: object) -> GPCSettings:
@@ -364,7 +365,7 @@ def design_gpc(model: DiscreteModel, settings: GPCSettings | None = None, *,
     )
     if warn_unstable and not des.rst.stable:
         warnings.warn(
-            f"nominal closed loop is unstable: max |pole| = {des.rst.max_pole_magnitude:.6f}",
+            f"nominal closed loop is unstable: max |pole| = {des.rst.max_pole_magnitude():.6f}",
             UnstableDesignWarning, stacklevel=2,
         )
     return des

@@ -1,0 +1,95 @@
+"""Core benchmark: GPC design time vs N_p, and per-step time of both runtime forms.
+
+Run: ``python benchmarks/bench_core.py [--quick]`` → results/core.json, results/core.md.
+Per-step times are per *Python call* of ``ctl.step(y, w)`` (loop overhead included), both
+forms measured side by side in the same run, interleaved.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+from _common import best_of, write
+
+import gpcdrive as g
+
+TARGETS = {"rst_ratio_1000_150": 1.1, "rst_step_us": 1.5, "design_ms_1000": 2.0,
+           "design_ms_10000": 20.0}
+
+
+def step_time(ctl, n: int, repeat: int) -> float:
+    ys = 40.0 + 0.01 * np.sin(np.arange(n) * 0.01)
+    ys = ys.tolist()
+
+    def loop() -> None:
+        ctl.reset(40.0)
+        step = ctl.step
+        for y in ys:
+            step(y, 40.5)
+
+    return best_of(loop, repeat=repeat) / n
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    model = g.discretize(g.TwoMassParams.kiel2010(), 1 / 3000, 1)
+    # warm-up: JIT compile (cached on disk after the first run)
+    t0 = time.perf_counter()
+    d0 = g.design_gpc(model, g.GPCSettings(N_p=150), warn_unstable=False)
+    g.RSTController(d0).step(0.0, 1.0)
+    g.TimeDomainGPC(d0).step(0.0, 1.0)
+    jit_s = time.perf_counter() - t0
+
+    design_rows, design = [], {}
+    for Np in (150, 600, 1000, 10000):
+        s = g.GPCSettings(N_p=Np)
+        t = best_of(lambda s=s: g.design_gpc(model, s, warn_unstable=False),
+                    repeat=5 if args.quick else 20)
+        design[Np] = t
+        design_rows.append([Np, t * 1e3])
+
+    n = 20000 if args.quick else 100000
+    rep = 3 if args.quick else 7
+    step_rows, steps = [], {}
+    for Np in (150, 600, 1000):
+        d = g.design_gpc(model, g.GPCSettings(N_p=Np), warn_unstable=False)
+        r, td = g.RSTController(d, 8.0), g.TimeDomainGPC(d, 8.0)
+        tr = min(step_time(r, n, 1) for _ in range(rep))
+        tt = min(step_time(td, n // 5, 1) for _ in range(rep))
+        steps[Np] = {"rst_us": tr * 1e6, "literal_us": tt * 1e6}
+        step_rows.append([Np, tr * 1e6, tt * 1e6, tt / tr])
+
+    ratio = steps[1000]["rst_us"] / steps[150]["rst_us"]
+    summary = {
+        "jit_and_first_call_s": jit_s,
+        "design_ms": {str(k): v * 1e3 for k, v in design.items()},
+        "step_us": {str(k): v for k, v in steps.items()},
+        "rst_ratio_1000_150": ratio,
+        "targets": TARGETS,
+        "met": {
+            "rst_ratio_1000_150": ratio <= TARGETS["rst_ratio_1000_150"],
+            "rst_step_us": max(v["rst_us"] for v in steps.values()) <= TARGETS["rst_step_us"],
+            "design_ms_1000": design[1000] * 1e3 <= TARGETS["design_ms_1000"],
+            "design_ms_10000": design[10000] * 1e3 <= TARGETS["design_ms_10000"],
+        },
+    }
+    write("core", summary, [
+        ("GPC design time (Nu = 1, default preset)", ["Np", "design [ms]"], design_rows),
+        ("Per-step time per Python call, side by side",
+         ["Np", "RST [µs]", "literal law [µs]", "literal / RST"], step_rows),
+        ("Targets", ["what", "target", "measured", "met"], [
+            ["RST step ratio Np=1000/150", 1.1, ratio, summary["met"]["rst_ratio_1000_150"]],
+            ["RST µs per call (max)", 1.5, max(v["rst_us"] for v in steps.values()),
+             summary["met"]["rst_step_us"]],
+            ["design ms Np=1000", 2.0, design[1000] * 1e3, summary["met"]["design_ms_1000"]],
+            ["design ms Np=10000", 20.0, design[10000] * 1e3, summary["met"]["design_ms_10000"]],
+        ]),
+    ])
+
+
+if __name__ == "__main__":
+    main()

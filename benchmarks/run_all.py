@@ -21,7 +21,8 @@ def main() -> int:
         r = subprocess.run([sys.executable, str(script), *args], cwd=HERE)
         if r.returncode != 0:
             failed.append(script.name)
-    parts = [p.read_text() for p in sorted((HERE / "results").glob("*.md")) if p.name != "SUMMARY.md"]
+    mds = sorted((HERE / "results").glob("*.md"))
+    parts = [p.read_text() for p in mds if p.name != "SUMMARY.md"]
     (HERE / "results" / "SUMMARY.md").write_text("\n\n".join(parts))
     if failed:
         print("failed:", ", ".join(failed), file=sys.stderr)

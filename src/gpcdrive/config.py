@@ -45,6 +45,7 @@ class Field:
     hi_open: bool = False
     choices: tuple[str, ...] = ()
     optional: bool = False
+    min_items: int = 0
 
     def allowed(self) -> str:
         """Human-readable allowed range."""
@@ -53,7 +54,8 @@ class Field:
         if self.kind == "bool":
             return "true or false"
         if self.kind == "pairs":
-            return "a list of [t_s, value] pairs with t_s >= 0 in increasing order"
+            least = f"at least {self.min_items} " if self.min_items else ""
+            return f"a list of {least}[t_s, value] pairs with t_s >= 0 in increasing order"
         if self.kind == "polynomial":
             return "a list of numbers"
         what = {"int": "an integer", "float": "a number", "floats": "a number or list of numbers"}
@@ -135,7 +137,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "t_end": pos(0.3, "simulated time", "s", hi=3600.0),
         "w0": Field("float", 40.0, "initial speed and reference", "rad/s"),
         "steps": Field("pairs", [[0.01, 50.0], [0.15, 40.0]],
-                       "reference steps [[t_s, w_rad_s], ...] from w0"),
+                       "reference steps [[t_s, w_rad_s], ...] from w0", min_items=1),
         "substeps": _int(10, "integration sub-steps per control period (RK4)", 1, 10_000),
         "controller": _choice("gpc", "speed controller", "gpc", "pi"),
         "current_loop": _choice("deadtime", "actuator model", "deadtime", "first_order"),
@@ -147,8 +149,23 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "encoder_lines": _int(0, "encoder lines per revolution (0: ideal speed sensor)",
                               0, 10_000_000),
         "seed": _int(0, "noise seed", 0, 2**32 - 1),
+        "J_load_ratio": pos(1.0, "simulated J_load / configured J_load (the controller is "
+                            "designed for the configured plant: model mismatch)"),
+        "stable_tol_pct": pos(10.0, "stability verdict: |speed error| over the last 10 % of "
+                              "each step window below this % of the step size", "%"),
     },
-    "pi": {},
+    "pi": {
+        "tuning": _choice("bandwidth", "PI tuning on the rigid-body model k_T/(J_total s)",
+                          "bandwidth", "symmetric_optimum", "explicit"),
+        "bandwidth_hz": pos(5.0, "tuning = 'bandwidth': double closed-loop pole at "
+                            "-2 pi bandwidth_hz", "Hz", hi=1e6),
+        "a": Field("float", 2.0, "tuning = 'symmetric_optimum': a (crossover 1/(a T_sigma), "
+                   "T_i = a^2 T_sigma)", lo=1.0, lo_open=True, hi=1e6),
+        "kp": Field("float", None, "tuning = 'explicit': proportional gain", "A s/rad",
+                    lo=0.0, lo_open=True, optional=True),
+        "ki": Field("float", None, "tuning = 'explicit': integral gain", "A/rad", lo=0.0,
+                    optional=True),
+    },
     "analysis": {
         "ratio_min": pos(0.5, "smallest J_load,real / J_load,nominal"),
         "ratio_max": pos(1.5, "largest J_load,real / J_load,nominal"),
@@ -228,7 +245,7 @@ def check_value(key: str, value: Any, f: Field) -> Any:
 
 
 def _check_pairs(key: str, value: Any, f: Field) -> list[list[float]]:
-    if not isinstance(value, list):
+    if not isinstance(value, list) or len(value) < f.min_items:
         raise _fail(key, value, f)
     out: list[list[float]] = []
     last = -math.inf
@@ -259,8 +276,9 @@ def validate(doc: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
             raise ConfigError(f"[{sec}] must be a table of keys, got {body!r}")
         for k, v in body.items():
             if k not in SCHEMA[sec]:
-                raise ConfigError(f"unknown config key {sec}.{k}"
-                                  f"{_suggest(k, SCHEMA[sec])}")
+                hint = _suggest(k, SCHEMA[sec])
+                hint = hint.replace("'", f"'{sec}.", 1) if hint else ""
+                raise ConfigError(f"unknown config key {sec}.{k}{hint}")
             out[sec][k] = check_value(f"{sec}.{k}", v, SCHEMA[sec][k])
     _cross_checks(out)
     return out

@@ -1,0 +1,1 @@
+"""Figures and reports. The only part of gpcdrive that imports matplotlib."""

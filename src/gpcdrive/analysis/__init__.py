@@ -1,0 +1,32 @@
+"""Analysis of GPC/RST loops: sensitivity functions, robustness, tuning studies, interop.
+
+Imported here: :mod:`~gpcdrive.analysis.sensitivity` and :mod:`~gpcdrive.analysis.robustness`
+(numpy/scipy only). Import :mod:`gpcdrive.analysis.interop` (loads python-control),
+:mod:`gpcdrive.analysis.tuning` (loads the simulation) and :mod:`gpcdrive.analysis.metrics`
+explicitly.
+"""
+
+from gpcdrive.analysis.robustness import (
+    PoleDamping,
+    RobustnessResult,
+    load_ratio_sweep,
+    max_stable_dead_time,
+    parameter_sweep,
+    resonant_pole_damping,
+    small_gain_margin,
+    stability_boundary,
+)
+from gpcdrive.analysis.sensitivity import SensitivityResult, sensitivities
+
+__all__ = [
+    "PoleDamping",
+    "RobustnessResult",
+    "SensitivityResult",
+    "load_ratio_sweep",
+    "max_stable_dead_time",
+    "parameter_sweep",
+    "resonant_pole_damping",
+    "sensitivities",
+    "small_gain_margin",
+    "stability_boundary",
+]

@@ -1,0 +1,197 @@
+"""Sensitivity functions of an RST (GPC) loop on a frequency grid up to Nyquist (paper eqs. 20-22).
+
+The loop of Fig. 4a with the plant ``y/u = z^-(d+1) B/A`` (one sample ZOH + d samples dead time)
+and the controller ``R Δu = g T w - S y`` (feedback ``C = S/(RΔ)`` in negative feedback)::
+
+    P  = R ΔA + z^-(d+1) B S                       closed-loop characteristic polynomial
+
+    S      = R ΔA / P            = 1/(1 + G C)         sensitivity (output disturbance -> y)
+    T_comp = z^-(d+1) B S / P    = G C/(1 + G C)       complementary sensitivity
+    CS     = S A / P             = C/(1 + G C)         control sensitivity (noise -> -u)
+
+The paper prints ``z^-1`` in eqs. (20)-(22) where the whole loop delay ``z^-(d+1)`` belongs
+(for d = 0 the two agree). With the full delay, the paper's forms are::
+
+    S_G  =  z^-(d+1) B S / P     = T_comp              (20) multiplicative plant uncertainty
+    S_un = -T S A / P            = -T · CS             (21) actuating-value noise
+    S_yn =  T R ΔA / P           =  T · S              (22) output noise
+
+i.e. S_un and S_yn are the standard functions for a disturbance coloured by the T-polynomial
+(the CARIMA noise model ``T ξ/Δ`` of eq. 1 with C = T). Units: S, T_comp, S_G, S_yn are
+dimensionless; CS and S_un are in A per rad/s (u per y).
+
+All evaluation is vectorised over the frequency grid (Horner over the few coefficients).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from gpcdrive import poly
+from gpcdrive.design.rst import RST
+from gpcdrive.errors import ParameterError
+from gpcdrive.plant.discrete import DiscreteModel
+
+NAMES: tuple[str, ...] = ("S_G", "S_un", "S_yn", "S", "T_comp", "CS")
+"""Names of the sensitivity functions held by :class:`SensitivityResult`."""
+
+PAPER_NAMES: tuple[str, ...] = ("S_G", "S_un", "S_yn")
+STANDARD_NAMES: tuple[str, ...] = ("S", "T_comp", "CS")
+
+
+def sensitivity_polynomials(rst: RST, plant: DiscreteModel | None = None
+                            ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Numerators (ascending powers of z^-1) of every function in :data:`NAMES` and the common
+    denominator ``P = R ΔA + z^-(d+1) B S`` (= ``rst.characteristic_polynomial(plant)``)."""
+    p = rst.model if plant is None else plant
+    P = rst.characteristic_polynomial(p)
+    RdA = poly.mul(rst.R, poly.DELTA, p.A)
+    BS = poly.mul(p.num, rst.S)
+    SA = poly.mul(rst.S, p.A)
+    nums = {
+        "S": RdA,
+        "T_comp": BS,
+        "CS": SA,
+        "S_G": BS,
+        "S_un": -poly.mul(rst.T, SA),
+        "S_yn": poly.mul(rst.T, RdA),
+    }
+    return nums, P
+
+
+def frequency_grid(Ts: float, n_freq: int = 2000, f_min_hz: float | None = None) -> np.ndarray:
+    """Logarithmic grid of ``n_freq`` frequencies (Hz) from ``f_min_hz`` (default Nyquist/10^4)
+    to the Nyquist frequency ``1/(2 Ts)`` inclusive."""
+    if isinstance(n_freq, bool) or not isinstance(n_freq, int | np.integer) or n_freq < 2:
+        raise ParameterError("analysis.freq_points", n_freq, "an integer >= 2")
+    f_nyq = 0.5 / Ts
+    lo = f_nyq * 1e-4 if f_min_hz is None else float(f_min_hz)
+    if not (np.isfinite(lo) and 0.0 < lo < f_nyq):
+        raise ParameterError("f_min_hz", f_min_hz, f"a number in (0, Nyquist = {f_nyq:g} Hz)")
+    f = np.geomspace(lo, f_nyq, int(n_freq))
+    f[-1] = f_nyq
+    return f
+
+
+def _db(x: np.ndarray) -> np.ndarray:
+    with np.errstate(divide="ignore"):
+        return 20.0 * np.log10(np.abs(x))
+
+
+@dataclass(frozen=True, eq=False)
+class SensitivityResult:
+    """Sensitivity functions on a frequency grid (see the module docstring for the forms).
+
+    Attributes
+    ----------
+    f_hz : ndarray
+        Frequency grid (Hz), up to and including Nyquist.
+    Ts : float
+        Sampling time (s).
+    S_G, S_un, S_yn : ndarray (complex)
+        The paper's forms, eqs. (20)-(22) with the full loop delay.
+    S, T_comp, CS : ndarray (complex)
+        Standard sensitivity, complementary sensitivity and control sensitivity C/(1+GC).
+    numerators : dict
+        Numerator polynomial of each function (ascending powers of z^-1).
+    denominator : ndarray
+        The common denominator P (closed-loop characteristic polynomial).
+    """
+
+    f_hz: np.ndarray
+    Ts: float
+    S_G: np.ndarray
+    S_un: np.ndarray
+    S_yn: np.ndarray
+    S: np.ndarray
+    T_comp: np.ndarray
+    CS: np.ndarray
+    numerators: dict[str, np.ndarray] = field(repr=False)
+    denominator: np.ndarray = field(repr=False)
+
+    def _check(self, name: str) -> None:
+        if name not in NAMES:
+            raise ParameterError("name", name, "one of " + ", ".join(NAMES))
+
+    def response(self, name: str) -> np.ndarray:
+        """The complex response of ``name`` on :attr:`f_hz`."""
+        self._check(name)
+        return getattr(self, name)
+
+    def magnitude_db(self, name: str) -> np.ndarray:
+        """``20 log10 |name|`` on :attr:`f_hz` (dB)."""
+        return _db(self.response(name))
+
+    def at(self, name: str, f_hz: float | np.ndarray) -> np.ndarray | complex:
+        """Exact value of ``name`` at the frequencies ``f_hz`` (Hz), from the polynomials."""
+        self._check(name)
+        f = np.asarray(f_hz, dtype=float)
+        z = np.exp(2j * np.pi * f * self.Ts)
+        v = poly.evaluate(self.numerators[name], z) / poly.evaluate(self.denominator, z)
+        return complex(v) if v.ndim == 0 else v
+
+    def peak(self, name: str) -> tuple[float, float]:
+        """``(peak_db, peak_hz)``: largest magnitude of ``name`` on [f_min, Nyquist].
+
+        Located on the grid, then refined by a bounded scalar search between the neighbouring
+        grid points (so a sharp resonance between two grid points is not missed by much).
+        """
+        m = np.abs(self.response(name))
+        i = int(np.argmax(m))
+        lo = self.f_hz[max(i - 1, 0)]
+        hi = self.f_hz[min(i + 1, self.f_hz.size - 1)]
+        best_f, best_m = float(self.f_hz[i]), float(m[i])
+        if hi > lo:
+            r = minimize_scalar(lambda f: -abs(self.at(name, f)), bounds=(lo, hi),
+                                method="bounded", options={"xatol": 1e-9 * hi})
+            if -r.fun > best_m:
+                best_f, best_m = float(r.x), float(-r.fun)
+        return float(_db(np.array(best_m))), best_f
+
+    def nyquist_db(self, name: str) -> float:
+        """Magnitude of ``name`` at the Nyquist frequency (z = -1) (dB)."""
+        return float(_db(np.array(self.at(name, 0.5 / self.Ts))))
+
+    def summary(self, names: tuple[str, ...] = NAMES) -> dict[str, Any]:
+        """``{name: {"peak_db", "peak_hz", "nyquist_db"}}`` (the JSON of ``gpcdrive analyze``)."""
+        out: dict[str, Any] = {}
+        for n in names:
+            pk_db, pk_hz = self.peak(n)
+            out[n] = {"peak_db": pk_db, "peak_hz": pk_hz, "nyquist_db": self.nyquist_db(n)}
+        return out
+
+    def table(self) -> tuple[list[str], np.ndarray]:
+        """Column names and a real array (f_hz, then |X| in dB of every function) for CSV."""
+        cols = ["f_hz"] + [f"{n}_db" for n in NAMES]
+        data = np.column_stack([self.f_hz] + [self.magnitude_db(n) for n in NAMES])
+        return cols, data
+
+
+def sensitivities(rst: RST, plant: DiscreteModel | None = None, n_freq: int = 2000,
+                  f_min_hz: float | None = None) -> SensitivityResult:
+    """Sensitivity functions of the RST loop ``rst`` closed around ``plant``.
+
+    Parameters
+    ----------
+    rst : RST
+        The controller (e.g. ``design.rst``).
+    plant : DiscreteModel, optional
+        The plant the loop is closed around (default: the design model ``rst.model``); must have
+        the controller's sampling time.
+    n_freq : int
+        Number of grid points (logarithmic, up to Nyquist inclusive).
+    f_min_hz : float, optional
+        Lowest grid frequency (Hz), default Nyquist/10^4.
+    """
+    p = rst.model if plant is None else plant
+    rst.model.check_timebase(p.Ts)
+    f = frequency_grid(p.Ts, n_freq, f_min_hz)
+    nums, P = sensitivity_polynomials(rst, p)
+    z = np.exp(2j * np.pi * f * p.Ts)
+    den = poly.evaluate(P, z)
+    vals = {n: poly.evaluate(nums[n], z) / den for n in NAMES}
+    return SensitivityResult(f_hz=f, Ts=p.Ts, numerators=nums, denominator=P, **vals)

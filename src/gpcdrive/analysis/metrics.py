@@ -1,0 +1,144 @@
+"""Step-response metrics of a closed-loop run (paper section V: overshoot, settling time, ...).
+
+Each reference step j at time t_j (from the reference before it, w_prev, to w_j; step size
+``Δ = w_j - w_prev``) is judged over its window ``[t_j, t_{j+1})`` (the last one up to the end
+of the run) on the *true* motor speed (not the measured one):
+
+* ``overshoot_pct``: ``max(0, max sign(Δ)(w - w_j)) / |Δ| · 100``.
+* ``settling_time_s``: 2 % settling, the last exit from the band ``|w - w_j| <= 0.02 |Δ|``:
+  the time of the first sample after the last sample outside the band, minus t_j. ``None``
+  if the window ends outside the band (not settled).
+* ``rise_time_s``: 10 % → 90 % of Δ, first crossings, linearly interpolated between samples.
+* ``peak_shaft_torque_Nm``: max |M_shaft|; ``peak_current_A``: max |i_sq*|.
+* ``iae``: ``∫ |w_ref - w| dt`` over the window (rectangle rule, rad).
+* ``final_speed_error``: ``w_j - w`` at the last sample of the window (rad/s).
+* ``stable``: all signals finite in the window and ``|w - w_j| <= tol`` over its last 10 %,
+  tol = ``stable_tol_pct`` % of |Δ| (default 10 %; of 1 rad/s for Δ = 0).
+
+Steps with Δ = 0 give ``None`` for overshoot, settling and rise time.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+STEP_KEYS = ("overshoot_pct", "settling_time_s", "rise_time_s", "peak_shaft_torque_Nm",
+             "peak_current_A", "iae", "final_speed_error", "stable")
+
+
+def _first_crossing(t: np.ndarray, x: np.ndarray, level: float) -> float | None:
+    """Interpolated time of the first sample where x >= level (x rising), or None."""
+    idx = np.flatnonzero(x >= level)
+    if idx.size == 0:
+        return None
+    i = int(idx[0])
+    if i == 0 or x[i] == x[i - 1]:
+        return float(t[i])
+    return float(t[i - 1] + (level - x[i - 1]) / (x[i] - x[i - 1]) * (t[i] - t[i - 1]))
+
+
+def _window_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray,
+                    i_sq_ref: np.ndarray, t_step: float, w_prev: float, w_new: float,
+                    stable_tol_pct: float) -> dict[str, Any]:
+    finite = bool(np.all(np.isfinite(w)) and np.all(np.isfinite(M_shaft))
+                  and np.all(np.isfinite(i_sq_ref)))
+    dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+    delta = w_new - w_prev
+    err = w_new - w
+    m: dict[str, Any] = {
+        "t_step_s": t_step, "w_from": w_prev, "w_to": w_new,
+        "overshoot_pct": None, "settling_time_s": None, "rise_time_s": None,
+        "peak_shaft_torque_Nm": float(np.max(np.abs(M_shaft))) if finite else math.inf,
+        "peak_current_A": float(np.max(np.abs(i_sq_ref))) if finite else math.inf,
+        "iae": float(np.sum(np.abs(w_ref - w)) * dt) if finite else math.inf,
+        "final_speed_error": float(err[-1]),
+    }
+    tol_base = abs(delta) if delta != 0.0 else 1.0
+    tail = w[int(math.floor(0.9 * w.size)):]
+    m["stable"] = finite and bool(np.all(np.abs(w_new - tail) <= stable_tol_pct / 100 * tol_base))
+    if delta == 0.0 or not finite:
+        return m
+    sgn = 1.0 if delta > 0 else -1.0
+    excess = np.max(sgn * (w - w_new))
+    m["overshoot_pct"] = float(max(0.0, excess) / abs(delta) * 100.0)
+    outside = np.flatnonzero(np.abs(err) > 0.02 * abs(delta))
+    if outside.size == 0:
+        m["settling_time_s"] = 0.0
+    elif outside[-1] < w.size - 1:
+        m["settling_time_s"] = float(t[outside[-1] + 1] - t_step)
+    progress = sgn * (w - w_prev)
+    t10 = _first_crossing(t, progress, 0.1 * abs(delta))
+    t90 = _first_crossing(t, progress, 0.9 * abs(delta))
+    if t10 is not None and t90 is not None:
+        m["rise_time_s"] = t90 - t10
+    return m
+
+
+def step_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray,
+                 i_sq_ref: np.ndarray, steps: list[list[float]] | np.ndarray, w0: float,
+                 stable_tol_pct: float = 10.0) -> list[dict[str, Any]]:
+    """Metrics of every reference step (see module docstring), one dict per step.
+
+    Parameters
+    ----------
+    t : ndarray
+        Sampling instants (s), equidistant.
+    w_ref, w : ndarray
+        Reference and true motor speed (rad/s).
+    M_shaft : ndarray
+        Shaft torque (Nm).
+    i_sq_ref : ndarray
+        q-current reference (A).
+    steps : list of [t_s, w_rad_s]
+        Reference steps; ``w0`` (rad/s) is the reference before the first.
+    """
+    t = np.asarray(t, float)
+    out = []
+    w_prev = float(w0)
+    st = [(float(a), float(b)) for a, b in steps]
+    for j, (ts, wn) in enumerate(st):
+        t_next = st[j + 1][0] if j + 1 < len(st) else math.inf
+        sel = (t >= ts - 1e-9 * (t[1] - t[0] if t.size > 1 else 1.0)) & (t < t_next - 1e-12)
+        if not np.any(sel):
+            w_prev = wn
+            continue
+        out.append(_window_metrics(t[sel], np.asarray(w_ref)[sel], np.asarray(w)[sel],
+                                   np.asarray(M_shaft)[sel], np.asarray(i_sq_ref)[sel],
+                                   ts, w_prev, wn, stable_tol_pct))
+        w_prev = wn
+    return out
+
+
+def run_metrics(result: Any, stable_tol_pct: float = 10.0) -> dict[str, Any]:
+    """Metrics of a :class:`~gpcdrive.sim.result.SimulationResult`.
+
+    Top level: the metrics of the first step (keys :data:`STEP_KEYS`), except ``stable``, the
+    verdict of the whole run (every step stable and every signal finite); ``steps``: the
+    list of all steps' metrics; plus run-wide peaks.
+    """
+    sim = result.config.get("sim", {}) if isinstance(result.config, dict) else {}
+    steps = sim.get("steps", [])
+    w0 = sim.get("w0", float(result.w_ref[0]))
+    per = step_metrics(result.t, result.w_ref, result.w_drive, result.M_shaft, result.i_sq_ref,
+                       steps, w0, stable_tol_pct)
+    finite = all(bool(np.all(np.isfinite(a))) for a in
+                 (result.w_drive, result.w_load, result.M_shaft, result.i_sq_ref))
+    top: dict[str, Any] = {k: None for k in STEP_KEYS}
+    if per:
+        top.update({k: per[0][k] for k in STEP_KEYS})
+    else:  # no reference step: judge the whole run against w0
+        whole = _window_metrics(result.t, result.w_ref, result.w_drive, result.M_shaft,
+                                result.i_sq_ref, float(result.t[0]), float(w0), float(w0),
+                                stable_tol_pct)
+        top.update({k: whole[k] for k in STEP_KEYS})
+        per_stable = [whole["stable"]]
+    top["stable"] = finite and (all(s["stable"] for s in per) if per else per_stable[0])
+    top["steps"] = per
+    top["run_peak_shaft_torque_Nm"] = float(np.max(np.abs(result.M_shaft))) if finite else None
+    top["run_peak_current_A"] = float(np.max(np.abs(result.i_sq_ref))) if finite else None
+    top["run_iae"] = (float(np.sum(np.abs(result.w_ref - result.w_drive)) * result.Ts)
+                      if finite else None)
+    return top

@@ -1,0 +1,136 @@
+"""SimulationResult: the named, SI-unit time series of one closed-loop run.
+
+Arrays (all sampled at ``t_k = k Ts``): ``t`` (s), ``w_ref``, ``w_drive``, ``w_load``,
+``w_meas`` (rad/s), ``M_shaft`` (Nm), ``i_sq_ref`` (A), ``twist`` (rad); drive-specific
+signals go to ``extra`` (the two-mass kernel adds ``i_sq`` (A) and ``M_load`` (Nm); the FOC
+drive adds stator currents, flux …). Compute here, plot in :mod:`gpcdrive.report.timeplots`.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gpcdrive.analysis.metrics import run_metrics
+
+CORE_SIGNALS = ("t", "w_ref", "w_drive", "w_load", "w_meas", "M_shaft", "i_sq_ref", "twist")
+UNITS = {"t": "s", "w_ref": "rad/s", "w_drive": "rad/s", "w_load": "rad/s", "w_meas": "rad/s",
+         "M_shaft": "Nm", "i_sq_ref": "A", "twist": "rad", "i_sq": "A", "M_load": "Nm"}
+
+
+@dataclass(eq=False)
+class SimulationResult:
+    """Time series of one run (SI units) with its sampling time and configuration."""
+
+    t: np.ndarray
+    w_ref: np.ndarray
+    w_drive: np.ndarray
+    w_load: np.ndarray
+    w_meas: np.ndarray
+    M_shaft: np.ndarray
+    i_sq_ref: np.ndarray
+    twist: np.ndarray
+    Ts: float
+    config: dict[str, Any] = field(default_factory=dict)
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n = np.asarray(self.t).size
+        for name in CORE_SIGNALS:
+            a = np.asarray(getattr(self, name), dtype=np.float64)
+            if a.shape != (n,):
+                raise ValueError(f"SimulationResult.{name} has shape {a.shape}, "
+                                 f"should be ({n},) like t")
+            setattr(self, name, a)
+        for name, a in self.extra.items():
+            if np.asarray(a).shape[-1:] != (n,):
+                raise ValueError(f"SimulationResult.extra[{name!r}] has shape "
+                                 f"{np.asarray(a).shape}, should end in {n}")
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return int(self.t.size)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """All 1-D signals by name: the core ones, then ``extra``."""
+        cols = {name: getattr(self, name) for name in CORE_SIGNALS}
+        for name, a in self.extra.items():
+            a = np.asarray(a)
+            if a.ndim == 1:
+                cols[name] = a
+            else:
+                for i, row in enumerate(a.reshape(-1, self.n)):
+                    cols[f"{name}_{i}"] = row
+        return cols
+
+    def csv_text(self) -> str:
+        """CSV text: one header line ``name [unit]`` per column, then one row per sample."""
+        cols = self.columns()
+        header = ",".join(f"{k} [{UNITS[k]}]" if k in UNITS else k for k in cols)
+        buf = io.StringIO()
+        np.savetxt(buf, np.column_stack(list(cols.values())), delimiter=",", fmt="%.10g",
+                   header=header, comments="")
+        return buf.getvalue()
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write :meth:`csv_text` to ``path`` (atomically); returns the path."""
+        p = Path(path)
+        _atomic_write(p, self.csv_text().encode())
+        return p
+
+    def npz_bytes(self) -> bytes:
+        """NPZ archive of every signal plus ``Ts`` and the configuration (as JSON text)."""
+        buf = io.BytesIO()
+        arrays = {name: getattr(self, name) for name in CORE_SIGNALS}
+        arrays.update({f"extra__{k}": np.asarray(v) for k, v in self.extra.items()})
+        np.savez(buf, Ts=np.float64(self.Ts), config_json=np.array(json.dumps(self.config)),
+                 **arrays)
+        return buf.getvalue()
+
+    def to_npz(self, path: str | Path) -> Path:
+        """Write :meth:`npz_bytes` to ``path`` (atomically); returns the path."""
+        p = Path(path)
+        _atomic_write(p, self.npz_bytes())
+        return p
+
+    @classmethod
+    def from_npz(cls, path: str | Path) -> SimulationResult:
+        """Read a result written by :meth:`to_npz`."""
+        with np.load(path, allow_pickle=False) as z:
+            kw = {name: z[name] for name in CORE_SIGNALS}
+            extra = {k[len("extra__"):]: z[k] for k in z.files if k.startswith("extra__")}
+            return cls(**kw, Ts=float(z["Ts"]), config=json.loads(str(z["config_json"])),
+                       extra=extra)
+
+    def metrics(self) -> dict[str, Any]:
+        """Step metrics, see :func:`gpcdrive.analysis.metrics.run_metrics`."""
+        tol = self.config.get("sim", {}).get("stable_tol_pct", 10.0)
+        return run_metrics(self, stable_tol_pct=tol)
+
+    def plot(self, **kwargs: Any):  # -> matplotlib.figure.Figure
+        """Fig. 7-style figure (speed, i_sq*, shaft torque); see report.timeplots."""
+        # lazy: numeric modules do not import matplotlib
+        from gpcdrive.report.timeplots import plot_time_response  # noqa: PLC0415
+
+        return plot_time_response(self, **kwargs)
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    """Write via a temporary file in the same directory and an atomic rename."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise

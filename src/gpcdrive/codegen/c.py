@@ -1,0 +1,468 @@
+"""C99 code generation of the RST runtime with the limitation network (eq. 11).
+
+The generated controller is the increment (deviation) form of
+:meth:`gpcdrive.design.rst.RST.deviation_form`, statement for statement the recursion of the
+numba kernels :func:`gpcdrive.control.kernels.rst_compute` / ``rst_update`` / ``rst_step``::
+
+    v(t) = gT1·(w - y) - Σ S̃_i Δy(t-i) + Σ gT̃_i Δw(t-i) - Σ_{i>=1} T_i v(t-i)
+           - Σ_{i>=1} Γ̄_{i-1} a(t-i)
+    u(t) = clip(u(t-1) + v(t), u_lo, u_hi),   a(t) = u(t) - u(t-1)   (the *clipped* increment)
+
+Same coefficient meaning, same order of the floating-point operations (so the double variant
+reproduces the Python kernel to the last bit on IEEE-754 hardware without FMA contraction),
+same fault behaviour (non-finite y or w: state frozen, output held at clip(u(t-1)), sticky
+fault flag and a fault counter) and the same bumpless start.
+
+The output is plain C99: one header and one source, fixed-size arrays in a struct, the
+coefficients ``static const``, no dynamic memory and no libc (``<stdint.h>`` only, a
+freestanding header; the finiteness test reads the IEEE-754 exponent bits, so it does not rely
+on ``isfinite``). It must not be compiled with ``-ffast-math`` (reassociation changes the
+recursion; the source refuses to compile when ``__FAST_MATH__`` is defined).
+
+Usage::
+
+    code = generate_c(design.rst, prefix="gpc", real="double", i_max_A=8.0)
+    (out / code.header_name).write_text(code.header)
+    (out / code.source_name).write_text(code.source)
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+from string import Template
+
+import numpy as np
+
+from gpcdrive import __version__
+from gpcdrive.config import Config
+from gpcdrive.design.gpc import GPCDesign
+from gpcdrive.design.rst import RST
+from gpcdrive.errors import ParameterError
+
+REALS = ("double", "float")
+_IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,30}\Z")
+_C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if "
+    "inline int long register restrict return short signed sizeof static struct switch typedef "
+    "union unsigned void volatile while".split()
+)
+
+
+@dataclass(frozen=True)
+class CCode:
+    """Generated C text: ``header`` (``<prefix>.h``) and ``source`` (``<prefix>.c``)."""
+
+    prefix: str
+    real: str
+    header: str
+    source: str
+
+    @property
+    def header_name(self) -> str:
+        """File name of the header."""
+        return f"{self.prefix}.h"
+
+    @property
+    def source_name(self) -> str:
+        """File name of the source."""
+        return f"{self.prefix}.c"
+
+    def files(self) -> dict[str, str]:
+        """``{file name: text}`` of both files."""
+        return {self.header_name: self.header, self.source_name: self.source}
+
+
+def check_prefix(prefix: object) -> str:
+    """A valid C identifier prefix (letter first, letters/digits/_, at most 31 chars)."""
+    if not isinstance(prefix, str) or not _IDENT.match(prefix) or prefix in _C_KEYWORDS:
+        raise ParameterError("--prefix", prefix,
+                             "a C identifier: a letter, then up to 30 letters, digits or '_'")
+    return prefix
+
+
+def check_real(real: object) -> str:
+    """``double`` or ``float``."""
+    if real not in REALS:
+        raise ParameterError("--float", real, "one of 'double', 'float'")
+    return str(real)
+
+
+def _literal(x: float, real: str) -> str:
+    """Exact C literal of x in the target precision (shortest round-trip repr)."""
+    if real == "float":
+        v = float(np.float32(x))
+        if not math.isfinite(v):
+            raise ParameterError("coefficient", x, "a number representable in float")
+        s = repr(v)
+        return s + ("f" if ("." in s or "e" in s) else ".0f")
+    v = float(x)
+    s = repr(v)
+    return s if ("." in s or "e" in s) else s + ".0"
+
+
+def _array(name: str, values: np.ndarray, real: str, P: str) -> str:
+    vals = ", ".join(_literal(v, real) for v in values)
+    return f"static const {P}_real_t {name}[{values.size}] = {{{vals}}};"
+
+
+def _comment(info: Mapping[str, str]) -> str:
+    w = max((len(k) for k in info), default=0)
+    lines = []
+    for k, v in info.items():
+        text = str(v).replace("*/", "* /")
+        lines.append(f" *   {k.ljust(w)}  {text}")
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class _Sizes:
+    nt: int  # past v terms: deg T
+    nG: int  # past a terms: len Gamma
+    nS: int  # len S~ (S~_0 multiplies Δy(t); nS - 1 past Δy)
+    nW: int  # len gT~ (gT~_0 multiplies Δw(t); nW - 1 past Δw)
+
+
+def _push(arr: str, n: int, value: str) -> list[str]:
+    """Statements shifting history ``arr`` (length n) and storing ``value`` at [0]."""
+    if n == 0:
+        return []
+    out = []
+    if n > 1:
+        out.append(f"    for (i = {n - 1}; i > 0; --i) {{ {arr}[i] = {arr}[i - 1]; }}")
+    out.append(f"    {arr}[0] = {value};")
+    return out
+
+
+def _compute_body(z: _Sizes, P: str) -> str:
+    L = [
+        f"    const {P}_real_t dy = y - s->y_prev;",
+        f"    const {P}_real_t dw = w - s->w_prev;",
+        f"    {P}_real_t v = {P}_gT1 * (w - y);",
+    ]
+    uses_i = z.nS > 1 or z.nW > 1 or z.nt > 0 or z.nG > 0
+    if uses_i:
+        L.insert(0, "    int i;")
+    L.append(f"    v -= {P}_St[0] * dy;")
+    if z.nS > 1:
+        L.append(f"    for (i = 1; i < {z.nS}; ++i) {{ v -= {P}_St[i] * s->dy_hist[i - 1]; }}")
+    L.append(f"    v += {P}_gTt[0] * dw;")
+    if z.nW > 1:
+        L.append(f"    for (i = 1; i < {z.nW}; ++i) {{ v += {P}_gTt[i] * s->dw_hist[i - 1]; }}")
+    if z.nt > 0:
+        L.append(f"    for (i = 0; i < {z.nt}; ++i) {{ v -= {P}_T[i] * s->v_hist[i]; }}")
+    if z.nG > 0:
+        L.append(f"    for (i = 0; i < {z.nG}; ++i) {{ v -= {P}_Gamma[i] * s->a_hist[i]; }}")
+    return "\n".join(L)
+
+
+def _update_body(z: _Sizes, P: str) -> str:
+    L: list[str] = []
+    if max(z.nt, z.nG, z.nS - 1, z.nW - 1) > 1:
+        L.append("    int i;")
+    L += _push("s->v_hist", z.nt, "s->v_pend")
+    L += _push("s->a_hist", z.nG, "a")
+    L += _push("s->dy_hist", z.nS - 1, "s->y_pend - s->y_prev")
+    L += _push("s->dw_hist", z.nW - 1, "s->w_pend - s->w_prev")
+    return "\n".join(L)
+
+
+_HEADER = Template("""\
+/* ${P}.h: GPC speed controller in RST increment form with the a-posteriori limitation
+ * network, generated by gpcdrive ${version} (`gpcdrive codegen`). Do not edit: regenerate.
+ *
+ * Design:
+${info}
+ *
+ * Arithmetic: ${real}. Units: y, w in rad/s, u (i_sq*) in A, one call per period Ts.
+ * C99, no dynamic memory, no libc. Do NOT compile with -ffast-math (or -Ofast): the recursion
+ * relies on IEEE-754 evaluation order and the fault test on non-finite values.
+ */
+#ifndef ${GUARD}
+#define ${GUARD}
+
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef ${real} ${P}_real_t;
+
+#define ${UP}_TS_S ${Ts}         /* sampling time (s) */
+#define ${UP}_I_MAX_A ${i_max}   /* default limit |u| <= i_max set by ${P}_init (A) */
+
+typedef struct {
+    ${P}_real_t u_prev;               /* realised output u(t-1) (A) */
+    ${P}_real_t u_lo, u_hi;           /* output limits (A) */
+    ${P}_real_t y_prev, w_prev;       /* y(t-1), w(t-1) (rad/s) */
+    ${P}_real_t v_hist[${dv}];          /* computed increments v(t-1..) (A) */
+    ${P}_real_t a_hist[${da}];          /* realised (clipped) increments a(t-1..) (A) */
+    ${P}_real_t dy_hist[${dy}];         /* dy(t-1..) (rad/s) */
+    ${P}_real_t dw_hist[${dw}];         /* dw(t-1..) (rad/s) */
+    ${P}_real_t v_pend, y_pend, w_pend; /* pending period between compute and update */
+    uint32_t pending;               /* 0 none, 1 computed, 2 hold (fault) */
+    uint32_t fault;                 /* sticky: 1 once y, w or u was not finite */
+    uint32_t fault_count;           /* periods held because of a fault (saturating) */
+} ${P}_state_t;
+
+/* Bumpless start in steady state at speed y0 (rad/s) with output u0 (A); the limit is reset to
+ * +-${UP}_I_MAX_A, u0 is clipped to it, the fault flag cleared. Non-finite y0/u0 start at 0
+ * with the fault flag set. */
+void ${P}_init(${P}_state_t *s, double y0, double u0);
+
+/* One control period: measured speed y, reference w (rad/s); returns the limited i_sq* (A).
+ * Non-finite y or w: state frozen, last output held (clipped to the limit), fault flag set. */
+double ${P}_step(${P}_state_t *s, double y, double w);
+
+/* Symmetric output limit |u| <= u_max (A); u_max must be finite and > 0 (else ignored). */
+void ${P}_set_limit(${P}_state_t *s, double u_max);
+
+/* Split period for an external limiter: the requested (unlimited) output, then the output
+ * actually applied. ${P}_step(s, y, w) == update(clip(compute(y, w))). */
+double ${P}_compute(${P}_state_t *s, double y, double w);
+void ${P}_update(${P}_state_t *s, double u_applied);
+
+/* The same in the working precision (no conversions). */
+${P}_real_t ${P}_step_real(${P}_state_t *s, ${P}_real_t y, ${P}_real_t w);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* ${GUARD} */
+""")
+
+_SOURCE = Template("""\
+/* ${P}.c: generated by gpcdrive ${version} (`gpcdrive codegen`). Do not edit: regenerate.
+ * RST increment form of the GPC (see ${P}.h), ${real} arithmetic:
+ *   v(t) = gT1 (w - y) - sum St_i dy(t-i) + sum gTt_i dw(t-i) - sum T_i v(t-i)
+ *          - sum Gamma_i a(t-1-i),   u(t) = clip(u(t-1) + v(t)),   a(t) = u(t) - u(t-1)
+ */
+#include "${P}.h"
+
+#if defined(__FAST_MATH__)
+#error "${P}.c must not be compiled with -ffast-math / -Ofast (IEEE-754 semantics required)"
+#endif
+
+static const ${P}_real_t ${P}_gT1 = ${gT1};  /* g T(1) (A per rad/s) */
+${arrays}
+
+${finite_fns}
+
+static ${P}_real_t ${P}_clip(${P}_real_t u, ${P}_real_t lo, ${P}_real_t hi)
+{
+    if (u > hi) { return hi; }
+    if (u < lo) { return lo; }
+    return u;
+}
+
+void ${P}_init(${P}_state_t *s, double y0, double u0)
+{
+    ${P}_state_t z = {0};
+    ${P}_real_t y = (${P}_real_t)y0;
+    ${P}_real_t u = (${P}_real_t)u0;
+    int bad = !(${P}_finite(y) && ${P}_finite(u));
+    if (bad) { y = 0; u = 0; }
+    *s = z;
+    s->u_lo = -(${P}_real_t)${UP}_I_MAX_A;
+    s->u_hi = (${P}_real_t)${UP}_I_MAX_A;
+    s->u_prev = ${P}_clip(u, s->u_lo, s->u_hi);
+    s->y_prev = y;
+    s->w_prev = y;
+    s->fault = bad ? 1u : 0u;
+}
+
+void ${P}_set_limit(${P}_state_t *s, double u_max)
+{
+    ${P}_real_t m = (${P}_real_t)u_max;
+    if (${P}_finite(m) && m > 0) {
+        s->u_lo = -m;
+        s->u_hi = m;
+    }
+}
+
+static ${P}_real_t ${P}_compute_real(${P}_state_t *s, ${P}_real_t y, ${P}_real_t w)
+{
+    if (!(${P}_finite(y) && ${P}_finite(w))) {
+        s->pending = 2u;
+        return s->u_prev;
+    }
+    {
+${compute}
+        if (!${P}_finite(v)) {
+            s->pending = 2u;
+            return s->u_prev;
+        }
+        s->v_pend = v;
+        s->y_pend = y;
+        s->w_pend = w;
+        s->pending = 1u;
+        return s->u_prev + v;
+    }
+}
+
+static void ${P}_update_real(${P}_state_t *s, ${P}_real_t u)
+{
+    const uint32_t pend = s->pending;
+    s->pending = 0u;
+    if (pend == 2u || !${P}_finite(u)) {
+        s->fault = 1u;
+        if (s->fault_count < 0xFFFFFFFFu) { s->fault_count++; }
+        return;
+    }
+    if (pend != 1u) { return; }
+    {
+${a_line}${update}
+    }
+    s->y_prev = s->y_pend;
+    s->w_prev = s->w_pend;
+    s->u_prev = u;
+}
+
+${P}_real_t ${P}_step_real(${P}_state_t *s, ${P}_real_t y, ${P}_real_t w)
+{
+    const ${P}_real_t u = ${P}_clip(${P}_compute_real(s, y, w), s->u_lo, s->u_hi);
+    ${P}_update_real(s, u);
+    return u;
+}
+
+double ${P}_step(${P}_state_t *s, double y, double w)
+{
+    return (double)${P}_step_real(s, (${P}_real_t)y, (${P}_real_t)w);
+}
+
+double ${P}_compute(${P}_state_t *s, double y, double w)
+{
+    return (double)${P}_compute_real(s, (${P}_real_t)y, (${P}_real_t)w);
+}
+
+void ${P}_update(${P}_state_t *s, double u_applied)
+{
+    ${P}_update_real(s, (${P}_real_t)u_applied);
+}
+""")
+
+_FINITE = {
+    "double": """\
+/* finite <=> exponent bits not all ones (IEEE-754 binary64); no <math.h>, immune to
+ * -ffinite-math-only folding of x != x */
+static int {P}_finite(double x)
+{{
+    union {{ double d; uint64_t b; }} c;
+    c.d = x;
+    return (c.b & 0x7FF0000000000000u) != 0x7FF0000000000000u;
+}}""",
+    "float": """\
+/* finite <=> exponent bits not all ones (IEEE-754 binary32); no <math.h> */
+static int {P}_finite(float x)
+{{
+    union {{ float f; uint32_t b; }} c;
+    c.f = x;
+    return (c.b & 0x7F800000u) != 0x7F800000u;
+}}""",
+}
+
+
+def _sizes(dev: Mapping[str, np.ndarray | float]) -> _Sizes:
+    T = np.asarray(dev["T"], float)
+    return _Sizes(nt=T.size - 1, nG=np.asarray(dev["Gamma"]).size,
+                  nS=np.asarray(dev["St"]).size, nW=np.asarray(dev["gTt"]).size)
+
+
+def generate_c(rst: RST, *, prefix: str = "gpc", real: str = "double", i_max_A: float = 8.0,
+               info: Mapping[str, str] | None = None, version: str = "") -> CCode:
+    """C99 header and source of ``rst`` in increment form with the limitation network.
+
+    Parameters
+    ----------
+    rst : RST
+        The designed controller (coefficients from :meth:`RST.deviation_form`).
+    prefix : str
+        Identifier prefix of every public name and of the file names (``gpc`` → ``gpc.h``).
+    real : {"double", "float"}
+        Working precision of state and coefficients (the API takes and returns double).
+    i_max_A : float
+        Default symmetric output limit set by ``<prefix>_init`` (A).
+    info : mapping, optional
+        ``{name: text}`` lines recorded in the comment header (the design).
+    version : str
+        Generator version recorded in the comment header.
+    """
+    P = check_prefix(prefix)
+    real = check_real(real)
+    i_max = float(i_max_A) if not isinstance(i_max_A, bool) else math.nan
+    if not (math.isfinite(i_max) and i_max > 0):
+        raise ParameterError("control.i_max", i_max_A, "a finite number > 0 (A)")
+    dev = rst.deviation_form()
+    for name in ("gT1", "gTt", "St", "T", "Gamma"):
+        if not np.all(np.isfinite(np.asarray(dev[name], float))):
+            raise ParameterError(f"rst.{name}", "non-finite", "finite coefficients")
+    z = _sizes(dev)
+    arrays = [
+        _array(f"{P}_St", np.asarray(dev["St"], float), real, P)
+        + "      /* S = S(1) + (1 - z^-1) St */",
+        _array(f"{P}_gTt", np.asarray(dev["gTt"], float), real, P)
+        + "     /* g T = g T(1) + (1 - z^-1) gTt */",
+    ]
+    if z.nt > 0:
+        arrays.append(_array(f"{P}_T", np.asarray(dev["T"], float)[1:], real, P)
+                      + "       /* T_1..T_nt */")
+    if z.nG > 0:
+        arrays.append(_array(f"{P}_Gamma", np.asarray(dev["Gamma"], float), real, P)
+                      + "   /* R = T + z^-1 Gamma */")
+    UP = P.upper()
+    info_lines = dict(info or {})
+    info_lines.setdefault("Ts", f"{rst.Ts!r} s (fs = {1.0 / rst.Ts:.10g} Hz)")
+    info_lines["R"] = "[" + ", ".join(f"{c:.17g}" for c in rst.R) + "]"
+    info_lines["S"] = "[" + ", ".join(f"{c:.17g}" for c in rst.S) + "]"
+    info_lines["T"] = "[" + ", ".join(f"{c:.17g}" for c in rst.T) + "]"
+    info_lines["g = sum K"] = f"{rst.reference_gain:.17g} A/(rad/s)"
+    subs = dict(
+        P=P, UP=UP, GUARD=f"{UP}_H_", real=real, version=version or "unknown",
+        info=_comment(info_lines), Ts=repr(float(rst.Ts)), i_max=_literal(i_max, "double"),
+        dv=max(z.nt, 1), da=max(z.nG, 1), dy=max(z.nS - 1, 1), dw=max(z.nW - 1, 1),
+        gT1=_literal(float(dev["gT1"]), real), arrays="\n".join(arrays),
+        finite_fns=_FINITE[real].format(P=P),
+        a_line=f"        const {P}_real_t a = u - s->u_prev;\n" if z.nG > 0 else "",
+        compute=_indent(_compute_body(z, P), 4), update=_indent(_update_body(z, P), 4),
+    )
+    return CCode(prefix=P, real=real, header=_HEADER.substitute(subs),
+                 source=_SOURCE.substitute(subs))
+
+
+def _indent(text: str, n: int) -> str:
+    pad = " " * n
+    return "\n".join(pad + line if line else line for line in text.splitlines())
+
+
+def design_info(c: Config, design: GPCDesign) -> dict[str, str]:
+    """The comment-header lines recording a configuration's design (plant, fs, Np, …)."""
+    p = c.plant()
+    g = c["gpc"]
+    s = design.settings
+    return {
+        "plant": (f"two-mass: J_drive = {p.J_drive!r} kg m^2, J_load = {p.J_load!r} kg m^2, "
+                  f"c_T = {p.c_T!r} Nm/rad, d_T = {p.d_T!r} Nm s/rad, k_T = {p.k_T!r} Nm/A "
+                  f"(resonance {p.resonance_hz:.4g} Hz)"),
+        "model": (f"ZOH, dead time d = {design.model.d}; A = "
+                  + "[" + ", ".join(f"{a:.17g}" for a in design.model.A) + "], B = "
+                  + "[" + ", ".join(f"{b:.17g}" for b in design.model.B) + "]"),
+        "fs": f"{c['control']['fs']!r} Hz",
+        "Np, Nu": f"{s.N_p}, {s.N_u} (N1 = {design.N1}, N2 = {design.N2})",
+        "lambda": repr(g["lam"]),
+        "delta": repr(g["delta"]),
+        "scaling": g["scaling"],
+        "T filter": (f"tau = {g['tau']!r}, order {g['T_order']}" if g["T"] is None
+                     else f"explicit {g['T']!r}"),
+        "i_max": f"{c['control']['i_max']!r} A",
+    }
+
+
+def generate_from_config(c: Config, *, prefix: str = "gpc", real: str = "double") -> CCode:
+    """Design the GPC of configuration ``c`` and generate its C code."""
+    d = c.design()
+    return generate_c(d.rst, prefix=prefix, real=real, i_max_A=c["control"]["i_max"],
+                      info=design_info(c, d), version=__version__)

@@ -171,9 +171,41 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "ratio_max": pos(1.5, "largest J_load,real / J_load,nominal"),
         "ratio_points": _int(11, "points of the J_load ratio grid", 2, 10_000),
         "freq_points": _int(2000, "points of the frequency grid up to Nyquist", 16, 1_000_000),
+        "param_ratio_min": pos(0.25, "lower end of the stability-boundary search for c_T, d_T, "
+                               "k_T, J_drive (real / nominal)", hi=1.0),
+        "param_ratio_max": _num(lo=1.0)(4.0, "upper end of the stability-boundary search for "
+                                        "c_T, d_T, k_T, J_drive (real / nominal)"),
+        "dead_time_max": _int(20, "largest dead time tried for the dead-time robustness", 0,
+                              1000, "samples"),
     },
-    "drive": {},
-    "machine": {},
+    "drive": {
+        "U_dc": pos(565.0, "DC-link voltage of the averaged VSI (paper's operating point)", "V"),
+        "psi_ref": pos(0.6, "rotor-flux reference Psi_R* (T-circuit rotor flux)", "Vs"),
+        "i_s_max": pos(None, "total stator-current limit i_S,max (default: control.i_max); "
+                       "i_sq is limited to sqrt(i_S,max^2 - i_sd*^2)", "A", optional=True),
+        "current_bandwidth_hz": pos(200.0, "designed -3 dB bandwidth of the closed PI current "
+                                    "loops (discrete design, no overshoot up to 0.073 fs)",
+                                    "Hz"),
+        "flux_bandwidth_hz": pos(5.0, "designed bandwidth of the PI flux loop", "Hz"),
+        "pwm_delay": _int(1, "PWM update / sampling delay of the inverter", 0, 4, "periods"),
+        "delay_compensation": Field("bool", True, "advance the inverse-Park angle by "
+                                    "(pwm_delay + 1/2) w_s Ts"),
+        "decoupling": Field("bool", True, "feed forward cross-coupling and back-EMF voltages"),
+        "start_magnetised": Field("bool", True, "start with the rotor flux at psi_ref (else "
+                                  "from zero flux)"),
+        "est_R_r_ratio": pos(1.0, "estimator's R_r / machine's R_r (parameter mismatch)"),
+        "est_L_m_ratio": pos(1.0, "estimator's L_m / machine's L_m (parameter mismatch)"),
+    },
+    "machine": {
+        "pole_pairs": _int(2, "pole pairs p (5.5 kW 4-pole preset, assumed)", 1, 100),
+        "R_s": pos(1.2, "stator resistance (assumed, typical of 5.5 kW)", "Ohm"),
+        "R_r": pos(1.0, "rotor resistance referred to the stator (assumed)", "Ohm"),
+        "L_m": pos(0.20, "magnetising inductance (assumed)", "H"),
+        "L_ls": pos(0.20 * (1 / 0.95 - 1), "stator leakage inductance (chosen: L_m/L_r = "
+                    "0.95)", "H"),
+        "L_lr": pos(0.20 * (1 / 0.95 - 1), "rotor leakage inductance (chosen: L_m/L_r = 0.95, "
+                    "so k_T(0.6 Vs) = 1.71 Nm/A)", "H"),
+    },
     "tune": {},
 }
 """Every configuration key. Sections without keys are reserved for later commands."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from gpcdrive import __version__
+from gpcdrive.cli.analyze import analyze
 from gpcdrive.cli.codegen import codegen
 from gpcdrive.cli.config_cmd import config_group
 from gpcdrive.cli.design import design
@@ -24,6 +25,7 @@ def cli() -> None:
 cli.add_command(design)
 cli.add_command(config_group)
 cli.add_command(codegen)
+cli.add_command(analyze)
 # further commands register here, one line each
 
 

@@ -1,0 +1,169 @@
+"""Figures of the analysis (paper Figs. 4 b-d, 6 a-c, 8-9): compute in ``gpcdrive.analysis``,
+plot here. Every function returns a :class:`matplotlib.figure.Figure` (no pyplot state).
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from gpcdrive.analysis.robustness import RobustnessResult
+from gpcdrive.analysis.sensitivity import SensitivityResult
+from gpcdrive.analysis.tuning import TuningTable
+
+TITLES = {
+    "S_un": "actuating-value noise $S_{un}$ (eq. 21)",
+    "S_G": "multiplicative plant uncertainty $S_G$ (eq. 20)",
+    "S_yn": "output noise $S_{yn}$ (eq. 22)",
+    "S": "sensitivity $S$",
+    "T_comp": "complementary sensitivity $T$",
+    "CS": "control sensitivity $C/(1+GC)$",
+}
+UNITS = {"S_un": "dB (A per rad/s)", "CS": "dB (A per rad/s)"}
+
+
+def figure_png(fig: Figure, dpi: int = 120) -> bytes:
+    """The figure as PNG bytes (for atomic writes)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    return buf.getvalue()
+
+
+def plot_sensitivities(results: Mapping[str, SensitivityResult],
+                       names: Sequence[str] = ("S_un", "S_G", "S_yn")) -> Figure:
+    """Bode magnitude overlays, one panel per function (Fig. 4 b-d: ``{"n = 0": res, ...}``)."""
+    fig = Figure(figsize=(6.5, 2.4 * len(names)))
+    axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, name in zip(axes, names, strict=True):
+        for label, r in results.items():
+            ax.semilogx(r.f_hz, r.magnitude_db(name), label=label, lw=1.2)
+        ax.set_title(TITLES.get(name, name), fontsize=9)
+        ax.set_ylabel(UNITS.get(name, "dB"))
+        ax.grid(True, which="both", lw=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("frequency (Hz)")
+    fig.tight_layout()
+    return fig
+
+
+def _arrows(ax: Any, branch: np.ndarray, color: Any) -> None:
+    ok = np.isfinite(branch)
+    b = branch[ok]
+    for k in range(b.size - 1):
+        if abs(b[k + 1] - b[k]) > 0:
+            ax.annotate("", xy=(b[k + 1].real, b[k + 1].imag), xytext=(b[k].real, b[k].imag),
+                        arrowprops={"arrowstyle": "->", "color": color, "lw": 0.8})
+
+
+def plot_pole_map(rob: RobustnessResult, zoom: tuple[float, float, float, float] | None = None
+                  ) -> Figure:
+    """Closed-loop poles over the sweep with arrows for increasing parameter (Fig. 6a).
+
+    Left: the unit circle; right: a zoom ``(re_min, re_max, im_min, im_max)`` (default: around
+    the critical pole pairs) with the stability bound |z| = 1.
+    """
+    fig = Figure(figsize=(10, 4.6))
+    ax_full, ax_zoom = fig.subplots(1, 2)
+    th = np.linspace(0, 2 * np.pi, 721)
+    crit = set(rob.critical)
+    for ax in (ax_full, ax_zoom):
+        ax.plot(np.cos(th), np.sin(th), "k-", lw=0.6)
+        for j in range(rob.poles.shape[1]):
+            col = f"C{j % 10}"
+            br = rob.poles[:, j]
+            ax.plot(br.real, br.imag, ".", color=col, ms=3 if j not in crit else 5)
+            _arrows(ax, br, col)
+        ax.set_xlabel("real part")
+        ax.set_ylabel("imaginary part")
+        ax.grid(True, lw=0.3)
+    ax_full.set_aspect("equal")
+    ax_full.set_title("z-plane", fontsize=9)
+    if zoom is None:
+        cp = rob.poles[:, list(rob.critical)] if crit else rob.poles
+        cp = np.concatenate([cp.ravel(), np.conj(cp.ravel())])
+        cp = cp[np.isfinite(cp)]
+        re0, re1 = float(np.min(cp.real)), max(float(np.max(cp.real)), 1.0)
+        im = float(np.max(np.abs(cp.imag)))
+        pad_re, pad_im = 0.1 * (re1 - re0) + 1e-3, 0.15 * im + 1e-3
+        zoom = (re0 - pad_re, re1 + pad_re, -im - pad_im, im + pad_im)
+    ax_zoom.set_xlim(zoom[0], zoom[1])
+    ax_zoom.set_ylim(zoom[2], zoom[3])
+    ax_zoom.set_title(f"zoom; arrows: increasing {rob.param} "
+                      f"({rob.values[0]:g} to {rob.values[-1]:g})", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def plot_critical_magnitudes(rob: RobustnessResult) -> Figure:
+    """``|z|`` of the critical pole pairs vs the swept ratio, one panel each (Fig. 6 b-c)."""
+    mags = rob.critical_magnitudes
+    n = max(mags.shape[1], 1)
+    fig = Figure(figsize=(4.0 * n, 3.2))
+    axes = fig.subplots(1, n, squeeze=False)[0]
+    for k in range(mags.shape[1]):
+        ax = axes[k]
+        ax.plot(rob.values, mags[:, k], "o-", ms=3)
+        if np.nanmax(mags[:, k]) > 0.995:
+            ax.axhline(1.0, color="r", lw=0.8, ls="--", label="stability bound")
+            ax.legend(fontsize=8)
+        ax.set_xlabel(f"{rob.param} real / nominal")
+        ax.set_ylabel("|z|")
+        ax.set_title(f"critical pair {k + 1}", fontsize=9)
+        ax.grid(True, lw=0.3)
+        ax.ticklabel_format(axis="y", useOffset=False)
+    fig.tight_layout()
+    return fig
+
+
+def plot_tuning_table(table: TuningTable, columns: Sequence[str] | None = None) -> Figure:
+    """Columns of a tuning sweep vs the swept parameter (one panel per column)."""
+    cols = list(columns) if columns is not None else [
+        c for c in ("max_pole_magnitude", "resonant_zeta", "overshoot_pct", "settling_time_s",
+                    "peak_shaft_torque_Nm", "peak_current_A") if c in table.columns]
+    fig = Figure(figsize=(4.0 * min(len(cols), 3), 3.0 * ((len(cols) + 2) // 3)))
+    axes = fig.subplots((len(cols) + 2) // 3, min(len(cols), 3), squeeze=False).ravel()
+    x = np.asarray(table.values)
+    log = bool(np.all(x > 0) and x.max() / x.min() > 20)
+    for ax, c in zip(axes, cols, strict=False):
+        ax.plot(x, table.column(c), "o-", ms=4)
+        if log:
+            ax.set_xscale("log")
+        ax.set_xlabel(table.param)
+        ax.set_title(c, fontsize=9)
+        ax.grid(True, which="both", lw=0.3)
+        if not log:
+            ax.ticklabel_format(axis="y", useOffset=False)
+    for ax in axes[len(cols):]:
+        ax.set_visible(False)
+    fig.tight_layout()
+    return fig
+
+
+def plot_step_responses(runs: Mapping[str, Any], t_window: tuple[float, float] | None = None
+                        ) -> Figure:
+    """Motor speed, q-current reference and shaft torque of several runs overlaid (Figs. 8-9:
+    ``{"δ = 0.4": result, ...}`` of :class:`~gpcdrive.sim.result.SimulationResult`)."""
+    fig = Figure(figsize=(6.5, 7.0))
+    axes = fig.subplots(3, 1, sharex=True)
+    first = True
+    for label, r in runs.items():
+        t = r.t
+        sel = slice(None) if t_window is None else (t >= t_window[0]) & (t <= t_window[1])
+        if first:
+            axes[0].plot(t[sel], r.w_ref[sel], "k--", lw=0.8, label="reference")
+            first = False
+        axes[0].plot(t[sel], r.w_drive[sel], lw=1.1, label=label)
+        axes[1].plot(t[sel], r.i_sq_ref[sel], lw=1.0, label=label)
+        axes[2].plot(t[sel], r.M_shaft[sel], lw=1.0, label=label)
+    for ax, lab in zip(axes, ("motor speed (rad/s)", "i_sq* (A)", "shaft torque (Nm)"),
+                       strict=True):
+        ax.set_ylabel(lab)
+        ax.grid(True, lw=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("t (s)")
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,279 @@
+"""Scenario assembly of the induction-machine drive (``sim.drive = "foc"``).
+
+``simulate_foc(config)`` runs the paper's Fig. 2(b): IM (``[machine]``) + averaged VSI
+(``drive.U_dc``, ``drive.pwm_delay``) + two-mass mechanics with backlash and friction
+(``[plant]``, J_load × ``sim.J_load_ratio``) + R-FOC (``[drive]``) + the speed controller
+``sim.controller`` (GPC in RST form, or the PI baseline). Importing this module registers
+``"foc"`` in :data:`gpcdrive.sim.simulate.DRIVES`, so ``gpcdrive simulate --set sim.drive=foc``
+dispatches here.
+
+The design model's torque constant comes from the machine: :func:`design_config` returns the
+configuration with ``plant.k_T = 1.5 p (L_m/L_r) Ψ_R*`` of ``[machine]`` and ``drive.psi_ref``
+(1.71 Nm/A for the defaults, the same number ``[plant]`` assumes), and the GPC (or PI) is
+designed from that configuration — ``plant.k_T`` is not read in FOC mode.
+
+Initial state: steady state at ``sim.w0`` as in the two-mass simulation (shaft twisted by the
+initial load and friction torque, resting on the driving flank of the backlash), and — with
+``drive.start_magnetised`` (default) — the rotor flux at Ψ_R* on the α axis, i_sd = Ψ_R*/L_m,
+i_sq balancing the initial torque, the current-controller integrators and the PWM buffer at the
+steady-state voltage, the estimator at the true flux. Without it the machine starts
+unmagnetised (zero currents and flux) and the flux loop magnetises it first.
+
+The total current limit ``i_S,max`` is ``drive.i_s_max`` (default ``control.i_max``):
+i_sd* ∈ [0, i_S,max] and the speed controller's limitation network gets
+±min(control.i_max, sqrt(i_S,max² - i_sd*²)) every period.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from gpcdrive.config import Config
+from gpcdrive.control import foc as f
+from gpcdrive.control import kernels as ck
+from gpcdrive.control.pi import PI_STATE_SIZE, pi_pack
+from gpcdrive.design.gpc import GPCDesign
+from gpcdrive.errors import ConfigError
+from gpcdrive.plant.induction import InductionMachineParams, steady_state_elec
+from gpcdrive.sim import foc_kernel as fk
+from gpcdrive.sim import kernels as sk
+from gpcdrive.sim.mechanics import pack_mechanics
+from gpcdrive.sim.result import SimulationResult
+from gpcdrive.sim.sensors import SENSOR_STATE_SIZE, new_rng, pack_sensor, sensor_init
+from gpcdrive.sim.simulate import (
+    DRIVES,
+    RK4_STABLE_H_W,
+    pi_gains,
+    simulated_plant,
+    steady_state,
+    step_indices,
+)
+
+FLUX_SETTLED_REL = 0.02
+"""Magnetisation counts as finished once | |ψ_r| - Ψ_R* | <= 2 % Ψ_R* (unmagnetised start)."""
+
+
+def machine(config: Config) -> InductionMachineParams:
+    """The simulated machine of ``[machine]``."""
+    m = config["machine"]
+    return InductionMachineParams(m["pole_pairs"], m["R_s"], m["R_r"], m["L_m"], m["L_ls"],
+                                  m["L_lr"])
+
+
+def estimator_machine(config: Config) -> InductionMachineParams:
+    """The controller's copy of the machine: R_r, L_m scaled by ``drive.est_*_ratio``."""
+    m, d = machine(config), config["drive"]
+    return m.replace(R_r=m.R_r * d["est_R_r_ratio"], L_m=m.L_m * d["est_L_m_ratio"])
+
+
+def machine_k_T(config: Config) -> float:
+    """Torque constant 1.5 p (L_m/L_r) Ψ_R* (Nm/A) of the configured machine and flux."""
+    return machine(config).k_T(config["drive"]["psi_ref"])
+
+
+def design_config(config: Config) -> Config:
+    """``config`` with ``plant.k_T`` derived from the machine (see module docstring)."""
+    return config.with_overrides({"plant.k_T": machine_k_T(config)})
+
+
+def i_s_max(config: Config) -> float:
+    """Total stator-current limit i_S,max (A): ``drive.i_s_max`` or ``control.i_max``."""
+    v = config["drive"]["i_s_max"]
+    return config["control"]["i_max"] if v is None else v
+
+
+def foc_settings(config: Config) -> f.FOCSettings:
+    """:class:`~gpcdrive.control.foc.FOCSettings` of ``[drive]``."""
+    d = config["drive"]
+    return f.FOCSettings(
+        current_bandwidth_hz=d["current_bandwidth_hz"], flux_bandwidth_hz=d["flux_bandwidth_hz"],
+        psi_ref=d["psi_ref"], i_s_max=i_s_max(config), i_q_max=config["control"]["i_max"],
+        U_dc=d["U_dc"], pwm_delay=d["pwm_delay"], delay_compensation=d["delay_compensation"],
+        decoupling=d["decoupling"])
+
+
+@dataclass
+class FOCScenario:
+    """Packed kernel arguments of one FOC run (float64 arrays, SI units)."""
+
+    n_steps: int
+    substeps: int
+    Ts: float
+    x0: np.ndarray
+    mp: np.ndarray
+    ip: np.ndarray
+    fp: np.ndarray
+    fs: np.ndarray
+    kind: int
+    coef: np.ndarray
+    cstate: np.ndarray
+    sp: np.ndarray
+    ss: np.ndarray
+    rng: np.ndarray
+    ref_k: np.ndarray
+    ref_v: np.ndarray
+    w0: float
+    load_k: np.ndarray
+    load_v: np.ndarray
+    M_load0: float
+    iq_ext: np.ndarray
+    u_buf: np.ndarray
+    config: Config
+
+    def kernel_args(self) -> tuple[Any, ...]:
+        """Arguments of :func:`~gpcdrive.sim.foc_kernel.run_foc` (fresh copies of all state)."""
+        return (self.n_steps, self.substeps, self.x0.copy(), self.mp, self.ip, self.fp,
+                self.fs.copy(), self.kind, self.coef, self.cstate.copy(), self.sp,
+                self.ss.copy(), self.rng.copy(), self.ref_k, self.ref_v, self.w0, self.load_k,
+                self.load_v, self.M_load0, self.iq_ext, self.u_buf.copy())
+
+    def run(self) -> np.ndarray:
+        """Run the kernel; returns the signal array ``(N_OUT, n_steps)``."""
+        out = np.empty((fk.N_OUT, self.n_steps))
+        fk.run_foc(*self.kernel_args(), out)
+        return out
+
+
+def build_foc_scenario(config: Config, design: GPCDesign | None = None,
+                       iq_ext: np.ndarray | None = None) -> FOCScenario:
+    """Pack a FOC run of ``config``; ``iq_ext`` (A, one value per period) replaces the speed
+    controller by a given q-current reference (current-loop studies)."""
+    dc = design_config(config)
+    s, pl = dc["sim"], dc["plant"]
+    Ts = dc.Ts
+    p = simulated_plant(dc)
+    m = machine(dc)
+    st = foc_settings(dc)
+    n_sub = s["substeps"]
+    h = Ts / n_sub
+    if p.resonance_rad_s * h > RK4_STABLE_H_W:
+        need = math.ceil(p.resonance_rad_s * Ts / RK4_STABLE_H_W)
+        raise ConfigError(f"sim.substeps = {n_sub} is invalid: allowed >= {need} "
+                          f"(resonance {p.resonance_hz:.4g} Hz needs omega*h <= "
+                          f"{RK4_STABLE_H_W} for RK4)")
+    mp = pack_mechanics(p, pl["backlash_deg"], pl["friction_coulomb_drive_Nm"],
+                        pl["friction_viscous_drive_Nms"], pl["friction_coulomb_load_Nm"],
+                        pl["friction_viscous_load_Nms"])
+    ref_k, ref_v = step_indices(s["steps"], Ts)
+    load_k, load_v = step_indices(s["load_steps"], Ts)
+    at0 = load_v[load_k == 0]
+    M_load0 = float(at0[-1]) if at0.size else 0.0
+    w0 = s["w0"]
+    xm0, M_motor0 = steady_state(p, mp, w0, M_load0)
+    n = int(math.floor(s["t_end"] / Ts + 1e-9)) + 1
+
+    psi = st.psi_ref
+    magnetised = dc["drive"]["start_magnetised"]
+    i_sq0 = M_motor0 / m.k_T(psi) if magnetised else 0.0
+    i_d0 = m.magnetising_current(psi)
+    if magnetised and math.hypot(i_d0, i_sq0) > st.i_s_max:
+        raise ConfigError(f"sim.w0 = {w0} is invalid: the steady start needs |i_s| = "
+                          f"{math.hypot(i_d0, i_sq0):.4g} A > i_S,max = {st.i_s_max} A")
+    fp = f.pack_foc(estimator_machine(dc), st, Ts)
+    fs = np.zeros(f.FOC_STATE_SIZE)
+    x0 = np.zeros(fk.N_X)
+    x0[fk.X_WD:fk.X_TW + 1] = xm0
+    nd = st.pwm_delay
+    u_buf = np.zeros((nd, 2))
+    if magnetised:
+        xe0 = steady_state_elec(m, psi, i_sq0, 0.0)
+        x0[:4] = xe0
+        u_dq = m.steady_state_voltage(psi, i_sq0, w0)
+        if math.hypot(*u_dq) > st.U_max:
+            raise ConfigError(f"sim.w0 = {w0} is invalid: the steady start needs |u_s| = "
+                              f"{math.hypot(*u_dq):.4g} V > U_dc/sqrt(3) = {st.U_max:.4g} V")
+        w_s = m.pole_pairs * w0 + m.slip_speed(psi, i_sq0)
+        for j in range(nd):  # voltages already queued for periods 0..nd-1, at mid-period angle
+            ang = (j + 0.5) * w_s * Ts
+            cs, sn = math.cos(ang), math.sin(ang)
+            u_buf[j] = (cs * u_dq[0] - sn * u_dq[1], sn * u_dq[0] + cs * u_dq[1])
+        # the estimator starts in its own steady state for the true i_sd (exact if no mismatch)
+        est = estimator_machine(dc)
+        f.foc_init_steady(fp, fs, xe0, w0, u_dq, psi_hat=(est.L_m * xe0[0], est.L_m * xe0[1]))
+
+    if iq_ext is not None:
+        kind = fk.CTL_EXTERNAL
+        iq = np.ascontiguousarray(iq_ext, dtype=np.float64)
+        if iq.shape != (n,):
+            raise ConfigError(f"iq_ext has shape {iq.shape}: allowed ({n},), one per period")
+        coef = np.zeros(2)
+        cstate = np.zeros(PI_STATE_SIZE)
+    elif s["controller"] == "gpc":
+        d = dc.design(warn_unstable=False) if design is None else design
+        d.model.check_timebase(Ts)
+        dev = d.rst.deviation_form()
+        coef = ck.rst_pack(dev["gT1"], dev["T"], dev["Gamma"], dev["St"], dev["gTt"])
+        cstate = np.zeros(ck.rst_state_size(coef))
+        kind = sk.CTL_GPC
+        iq = np.zeros(0)
+    else:
+        kp, ki = pi_gains(dc)
+        coef = pi_pack(kp, ki, Ts)
+        cstate = np.zeros(PI_STATE_SIZE)
+        kind = sk.CTL_PI
+        iq = np.zeros(0)
+    if kind != fk.CTL_EXTERNAL:
+        lim = st.i_q_max if st.i_q_max is not None else st.i_s_max
+        sk.ctl_init(kind, coef, cstate, w0, i_sq0, -lim, lim)
+    sp = pack_sensor(s["encoder_lines"], s["noise_std_rad_s"], Ts)
+    ss = np.zeros(SENSOR_STATE_SIZE)
+    sensor_init(sp, ss, 0.0, w0)
+    return FOCScenario(n, n_sub, Ts, x0, mp, m.pack(), fp, fs, kind, coef, cstate, sp, ss,
+                       new_rng(s["seed"]), ref_k, ref_v, w0, load_k, load_v, M_load0, iq,
+                       u_buf, dc)
+
+
+def flux_error(t: np.ndarray, psi: np.ndarray, psi_ref: float,
+               magnetised_start: bool) -> dict[str, float | None]:
+    """Rotor-flux error after magnetisation: max and rms of | |ψ_r| - Ψ_R* | (Vs).
+
+    The window starts at t = 0 for a magnetised start, else at the first sample within
+    :data:`FLUX_SETTLED_REL` of Ψ_R* (``t_magnetised_s``; None and errors None if never).
+    """
+    err = np.abs(psi - psi_ref)
+    if magnetised_start:
+        k0 = 0
+    else:
+        idx = np.flatnonzero(err <= FLUX_SETTLED_REL * psi_ref)
+        if idx.size == 0:
+            return {"flux_error": None, "flux_error_rms": None, "t_magnetised_s": None}
+        k0 = int(idx[0])
+    e = err[k0:]
+    return {"flux_error": float(np.max(e)), "flux_error_rms": float(np.sqrt(np.mean(e**2))),
+            "t_magnetised_s": float(t[k0])}
+
+
+def simulate_foc(config: Config, design: GPCDesign | None = None) -> SimulationResult:
+    """Closed-loop run of the IM drive (see module docstring); signals of
+    :data:`gpcdrive.sim.foc_kernel.OUT_NAMES` beyond the core ones go to ``extra``."""
+    sc = build_foc_scenario(config, design)
+    out = sc.run()
+    sig = dict(zip(fk.OUT_NAMES, out, strict=True))
+    core = ("w_ref", "w_drive", "w_load", "w_meas", "M_shaft", "i_sq_ref", "twist")
+    extra = {k: v for k, v in sig.items() if k not in core}
+    return FOCResult(
+        t=np.arange(sc.n_steps) * sc.Ts, Ts=sc.Ts, config=sc.config.data, extra=extra,
+        **{k: sig[k] for k in core})
+
+
+class FOCResult(SimulationResult):
+    """:class:`SimulationResult` of the FOC drive; metrics add ``peak_stator_current_A``
+    (max |i_s| over all RK4 sub-steps), ``flux_error`` / ``flux_error_rms`` (Vs, see
+    :func:`flux_error`), ``t_magnetised_s`` and ``k_T_design`` (Nm/A)."""
+
+    def metrics(self) -> dict[str, Any]:
+        """Metrics of :func:`~gpcdrive.analysis.metrics.run_metrics` plus the FOC ones."""
+        m = super().metrics()
+        drive = self.config.get("drive", {})
+        m["peak_stator_current_A"] = float(np.max(self.extra["i_s_peak"]))
+        m.update(flux_error(self.t, self.extra["psi_R"], drive.get("psi_ref", 0.6),
+                            drive.get("start_magnetised", True)))
+        m["k_T_design"] = self.config.get("plant", {}).get("k_T")
+        return m
+
+
+DRIVES["foc"] = simulate_foc

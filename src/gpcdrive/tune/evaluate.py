@@ -1,0 +1,332 @@
+"""Evaluation of one tuning candidate: an independent, deterministic task.
+
+:func:`evaluate` is a plain top-level function of picklable arguments (a candidate dict and a
+:class:`TuneProblem`) returning a dict of plain numbers, so any executor — a local process
+pool or a distributed one — can run it. The order of work is cheapest first:
+
+1. design the GPC for the *nominal* model (≈ 0.3 ms at N_p = 600);
+2. closed-loop poles with every linear plant of the uncertainty set (≈ 0.1 ms each): worst
+   pole magnitude and worst damping of the resonant pair;
+3. noise sensitivities S_un, S_yn (paper eqs. 21-22) on every plant of the set;
+4. only if 1-3 meet the spec: time simulations of every plant of the set plus the backlash
+   case (the nonlinear plant), worst-case step-response figures.
+
+A candidate failing a stage is rejected with the reasons of that stage (names of
+:data:`gpcdrive.tune.spec.REASONS`) and is not simulated.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from gpcdrive.analysis.metrics import run_metrics
+from gpcdrive.analysis.robustness import resonant_pole_damping
+from gpcdrive.analysis.sensitivity import sensitivities
+from gpcdrive.config import Config
+from gpcdrive.design.gpc import GPCDesign, design_gpc
+from gpcdrive.errors import GpcdriveError, UnstableDesignWarning
+from gpcdrive.plant.discrete import DiscreteModel, discretize
+from gpcdrive.plant.two_mass import TwoMassParams
+from gpcdrive.sim.simulate import simulate
+from gpcdrive.tune.spec import PlantCase, SearchSpace, TuneSpec, UncertaintySet
+
+T_STEP_S = 0.01
+"""Time of the first reference step of the tuning scenario (s)."""
+
+
+@dataclass(frozen=True, eq=False)
+class TuneProblem:
+    """Everything a candidate evaluation needs (picklable).
+
+    Attributes
+    ----------
+    config_data : dict
+        The validated configuration (``Config.data``): nominal plant, ``control`` (fs, dead
+        time, i_max) and the ``sim`` scenario (reference steps, t_end) used for the runs.
+    uncertainty : UncertaintySet
+    spec : TuneSpec
+    space : SearchSpace
+    n_freq : int
+        Frequency points up to Nyquist for the sensitivity peaks.
+    simulate : bool
+        Run the time simulations of stage 4 (False: analysis only).
+    step_rad_s, hold_s : float
+        The simulated scenario: from ``sim.w0`` a reference step of ``step_rad_s`` (rad/s) at
+        t = 10 ms, held ``hold_s`` (s), then back to ``sim.w0`` for another ``hold_s``; the
+        figures are the worst over both steps (the down step is where backlash bites, Fig. 7).
+    """
+
+    config_data: dict[str, dict[str, Any]]
+    uncertainty: UncertaintySet = field(default_factory=UncertaintySet)
+    spec: TuneSpec = field(default_factory=TuneSpec)
+    space: SearchSpace = field(default_factory=SearchSpace)
+    n_freq: int = 512
+    simulate: bool = True
+    step_rad_s: float = 10.0
+    hold_s: float = 0.3
+
+    @property
+    def config(self) -> Config:
+        """The configuration object."""
+        return Config(self.config_data)
+
+    @property
+    def nominal(self) -> TwoMassParams:
+        """Nominal plant (the design model's plant)."""
+        return self.config.plant()
+
+    @property
+    def dead_time(self) -> int:
+        """Nominal dead time (samples)."""
+        return int(self.config_data["control"]["dead_time"])
+
+    @property
+    def Ts(self) -> float:
+        """Sampling time (s)."""
+        return self.config.Ts
+
+    def linear_cases(self) -> list[PlantCase]:
+        """Linear plants of the uncertainty set."""
+        return self.uncertainty.linear_cases(self.nominal, self.dead_time)
+
+    @cached_property
+    def nominal_model(self) -> DiscreteModel:
+        """The design model (ZOH + nominal dead time of the nominal plant), computed once."""
+        return self.config.model()
+
+    @cached_property
+    def linear_models(self) -> list[DiscreteModel]:
+        """Discrete models of :meth:`linear_cases` (computed once per process: the matrix
+        exponential dominates an evaluation otherwise)."""
+        return [discretize(c.params, self.Ts, c.dead_time) for c in self.linear_cases()]
+
+    def simulation_cases(self) -> list[PlantCase]:
+        """Linear plants plus the backlash case."""
+        return self.uncertainty.simulation_cases(self.nominal, self.dead_time)
+
+    def case_config(self, case: PlantCase, controller: str = "gpc") -> Config:
+        """The configuration of one simulated plant.
+
+        J_load varies through ``sim.J_load_ratio``, so the configured (nominal) plant stays the
+        one the controllers are designed for: the GPC is passed in designed on the nominal
+        model, the PI baseline (``controller = "pi"``) is tuned by the simulation on the
+        nominal rigid-body model. c_T, d_T, backlash and dead time are the real plant's.
+        """
+        p = case.params
+        return self.config.with_overrides({
+            "sim.J_load_ratio": case.ratio, "plant.c_T": p.c_T, "plant.d_T": p.d_T,
+            "plant.backlash_deg": case.backlash_deg, "control.dead_time": case.dead_time,
+            "sim.controller": controller, **self.scenario(),
+        })
+
+    def scenario(self) -> dict[str, Any]:
+        """Config overrides of the simulated scenario (``sim.steps``, ``sim.t_end``)."""
+        w0 = float(self.config_data["sim"]["w0"])
+        t0 = T_STEP_S
+        return {"sim.steps": [[t0, w0 + self.step_rad_s], [t0 + self.hold_s, w0]],
+                "sim.t_end": t0 + 2.0 * self.hold_s, "sim.load_steps": []}
+
+
+def design_candidate(cand: dict[str, float | int], problem: TuneProblem) -> GPCDesign:
+    """The GPC design of a candidate on the nominal model (no instability warning)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UnstableDesignWarning)
+        return design_gpc(problem.nominal_model, problem.space.settings(cand),
+                          warn_unstable=False)
+
+
+def analyse_design(des: GPCDesign, problem: TuneProblem, refine_peaks: bool = False
+                   ) -> dict[str, Any]:
+    """Closed-loop poles, resonant-pair damping and noise-sensitivity peaks over the set.
+
+    Returns worst-case figures (``max_pole_magnitude_over_set``, ``min_damping_over_set``,
+    ``S_un_peak_db``, ``S_yn_peak_db``) and the per-case lists ``cases``, ``ratios``,
+    ``max_pole_magnitude``, ``damping``. The peaks are the maxima on the ``n_freq`` grid, or
+    with ``refine_peaks`` located more precisely between grid points
+    (:meth:`SensitivityResult.peak`, ~10× slower; used by the verification).
+    """
+    cases = problem.linear_cases()
+    rst = des.rst
+    mags, zetas, sun, syn = [], [], [], []
+    for case, model in zip(cases, problem.linear_models, strict=True):
+        poles = rst.poles(model)
+        mags.append(float(np.max(np.abs(poles))))
+        # the pair whose damped frequency is nearest the real plant's resonance
+        zetas.append(resonant_pole_damping(poles, problem.Ts, case.params.resonance_hz).zeta)
+        sens = sensitivities(rst, model, problem.n_freq)
+        for name, acc in (("S_un", sun), ("S_yn", syn)):
+            acc.append(sens.peak(name)[0] if refine_peaks
+                       else float(np.max(sens.magnitude_db(name))))
+    return {
+        "max_pole_magnitude_over_set": float(max(mags)),
+        "min_damping_over_set": float(min(zetas)),
+        "S_un_peak_db": float(max(sun)),
+        "S_yn_peak_db": float(max(syn)),
+        "cases": [c.label for c in cases],
+        "ratios": [c.ratio for c in cases],
+        "max_pole_magnitude": [float(m) for m in mags],
+        "damping": [float(z) for z in zetas],
+    }
+
+
+SIM_KEYS = ("overshoot_pct", "settling_time_s", "peak_shaft_torque_Nm", "peak_current_A")
+
+
+def simulate_design(des: GPCDesign | None, problem: TuneProblem,
+                    cases: list[PlantCase] | None = None,
+                    keep_results: bool = False) -> dict[str, Any]:
+    """Time simulations of the nominal design on every simulation case; worst-case figures.
+
+    ``des = None`` runs the PI baseline of ``[pi]`` instead (same plants, limits, scenario).
+
+    Per case: the worst overshoot and settling time over the reference steps of the scenario
+    (a step that never settles counts as +inf) and the run-wide peaks of |M_shaft| and |i_sq*|.
+
+    With ``keep_results`` the :class:`SimulationResult` objects are returned under
+    ``"results"`` (for the report; not picklable-light, so off in the search).
+    """
+    cases = problem.simulation_cases() if cases is None else cases
+    per_case: list[dict[str, float]] = []
+    results = []
+    for case in cases:
+        ctl = "pi" if des is None else "gpc"
+        res = simulate(problem.case_config(case, ctl), des)
+        m = run_metrics(res)
+        steps = m["steps"]
+        per_case.append({
+            "case": case.label, "stable": bool(m["stable"]),
+            "overshoot_pct": max(_num(s["overshoot_pct"]) for s in steps),
+            "settling_time_s": max(_num(s["settling_time_s"]) for s in steps),
+            "peak_shaft_torque_Nm": _num(m["run_peak_shaft_torque_Nm"]),
+            "peak_current_A": _num(m["run_peak_current_A"]),
+        })
+        if keep_results:
+            results.append(res)
+    out: dict[str, Any] = {"sim_stable": all(c["stable"] for c in per_case)}
+    for k in SIM_KEYS:
+        out[k] = max(c[k] for c in per_case)
+    out["sim_cases"] = per_case
+    if keep_results:
+        out["results"] = results
+    return out
+
+
+def _num(x: Any) -> float:
+    """A metric as float; a missing value (None / NaN, e.g. never settled) becomes +inf."""
+    if x is None:
+        return math.inf
+    v = float(x)
+    return v if math.isfinite(v) else math.inf
+
+
+def violation(fig: dict[str, Any], spec: TuneSpec) -> float:
+    """Sum of normalised constraint violations (0 for a candidate meeting the spec).
+
+    Used as a continuous penalty by the local refinement; each term is
+    ``max(0, (value - bound) / scale)`` with a scale that makes the terms comparable.
+    """
+    v = 0.0
+    mp = fig.get("max_pole_magnitude_over_set", math.inf)
+    v += max(0.0, (mp - spec.max_pole_magnitude) / max(1.0 - spec.max_pole_magnitude, 1e-4))
+    z = fig.get("min_damping_over_set", -math.inf)
+    v += max(0.0, (spec.zeta_min - z) / max(spec.zeta_min, 1e-2))
+    for key, bound in (("S_un_peak_db", spec.S_un_peak_db_max),
+                       ("S_yn_peak_db", spec.S_yn_peak_db_max)):
+        if bound is not None and key in fig:
+            v += max(0.0, (fig[key] - bound) / 6.0)
+    for key, bound in (("overshoot_pct", spec.overshoot_pct_max),
+                       ("settling_time_s", spec.settling_time_s_max),
+                       ("peak_shaft_torque_Nm", spec.peak_shaft_torque_Nm_max),
+                       ("peak_current_A", spec.peak_current_A_max)):
+        if bound is not None and key in fig:
+            v += max(0.0, (fig[key] - bound) / bound)
+    return float(v) if math.isfinite(v) else 1e6
+
+
+def evaluate(cand: dict[str, float | int], problem: TuneProblem) -> dict[str, Any]:
+    """Evaluate one candidate against the spec over the uncertainty set.
+
+    Parameters
+    ----------
+    cand : dict
+        ``{"Np", "Nu", "lam", "tau", "T_order"}`` (and optionally ``"delta"``).
+    problem : TuneProblem
+
+    Returns
+    -------
+    dict
+        ``candidate``, ``feasible`` (bool), ``reasons`` (list of rejection reasons), ``stage``
+        (``"design"``, ``"analysis"`` or ``"simulation"``: the last stage run), the worst-case
+        figures of the stages run, ``violation`` (see :func:`violation`) and ``objective``
+        (worst-case settling time in s for a feasible candidate, +inf otherwise).
+        Deterministic: the same arguments give the same dict.
+    """
+    out: dict[str, Any] = {"candidate": dict(cand), "feasible": False, "reasons": [],
+                           "stage": "design", "objective": math.inf}
+    try:
+        des = design_candidate(cand, problem)
+    except (GpcdriveError, ValueError, np.linalg.LinAlgError) as e:
+        out["reasons"] = ["invalid_settings"]
+        out["error"] = str(e)
+        out["violation"] = 1e6
+        return out
+    fig = analyse_design(des, problem)
+    out.update({k: v for k, v in fig.items()})
+    out["stage"] = "analysis"
+    reasons = problem.spec.analysis_violations(fig)
+    if not reasons and problem.simulate:
+        sim = simulate_design(des, problem)
+        out.update(sim)
+        out["stage"] = "simulation"
+        reasons = problem.spec.simulation_violations(sim)
+    out["reasons"] = reasons
+    out["violation"] = violation(out, problem.spec)
+    out["feasible"] = not reasons
+    if out["feasible"]:
+        out["objective"] = objective(out) if problem.simulate else 0.0
+    return out
+
+
+TIE_BREAK_S_PER_DB = 1e-6
+"""Weight of the S_un peak in the objective (s/dB): far below one sample (333 µs at 3 kHz)
+for any realistic peak, so it only breaks ties of the (sample-quantised) settling time."""
+
+
+def objective(fig: dict[str, Any]) -> float:
+    """Minimised objective of a feasible candidate: worst-case 2 % settling time (s) over the
+    set and both steps; ties broken by the lower worst-case S_un peak."""
+    return float(fig["settling_time_s"]) + TIE_BREAK_S_PER_DB * float(fig["S_un_peak_db"])
+
+
+def verify(cand: dict[str, float | int], problem: TuneProblem, ratio_points: int = 11,
+           keep_results: bool = False) -> dict[str, Any]:
+    """Re-verify a candidate on a denser ratio grid: analysis AND simulation of every plant.
+
+    Unlike :func:`evaluate` nothing is skipped: the time simulations run even when the
+    analysis fails (the report shows them). ``ratio_points`` is the J_load ratio grid of the
+    verification (the search may use a coarser one, so this also checks between its points).
+
+    Returns the figures of :func:`analyse_design` and :func:`simulate_design`, ``reasons``
+    (every violated bound), ``meets_spec`` and ``design`` (the :class:`GPCDesign`, only with
+    ``keep_results``).
+    """
+    dense = TuneProblem(problem.config_data,
+                        problem.uncertainty.replace(ratio_points=int(ratio_points)),
+                        problem.spec, problem.space, problem.n_freq, True,
+                        problem.step_rad_s, problem.hold_s)
+    des = design_candidate(cand, dense)
+    out: dict[str, Any] = {"candidate": dict(cand)}
+    out.update(analyse_design(des, dense, refine_peaks=True))
+    out.update(simulate_design(des, dense, keep_results=keep_results))
+    reasons = (dense.spec.analysis_violations(out) + dense.spec.simulation_violations(out))
+    out["reasons"] = reasons
+    out["meets_spec"] = not reasons
+    if keep_results:
+        out["design"] = des
+    return out

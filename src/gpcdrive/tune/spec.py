@@ -1,0 +1,364 @@
+"""What the tuner searches for: the specification, the uncertainty set and the search space.
+
+All three are frozen dataclasses of plain numbers, so a candidate evaluation
+(:func:`gpcdrive.tune.evaluate.evaluate`) receives everything it needs as picklable arguments
+and can run in any process or on any machine.
+
+* :class:`UncertaintySet` — the plants the controller must cope with: the nominal plant with
+  ``J_load`` scaled by a ratio grid (paper Fig. 6: 0.5-1.5), optionally scaled ``c_T`` and
+  ``d_T`` and longer dead times, plus one backlash case for the time simulations (paper Fig. 7).
+* :class:`TuneSpec` — the bounds every plant of the set has to meet (pole magnitude, damping of
+  the resonant pair, noise sensitivities, step-response figures).
+* :class:`SearchSpace` — the ranges of the GPC parameters (N_p, N_u, λ, τ, T order n).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from gpcdrive.design.gpc import GPCSettings
+from gpcdrive.errors import ParameterError
+from gpcdrive.plant.discrete import check_dead_time
+from gpcdrive.plant.two_mass import TwoMassParams, check_nonnegative, check_positive
+
+# ---- the uncertainty set -----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PlantCase:
+    """One plant of the uncertainty set.
+
+    Attributes
+    ----------
+    label : str
+        Human-readable name, e.g. ``"J_load x0.50"``.
+    params : TwoMassParams
+        The (real) plant, SI units.
+    dead_time : int
+        Dead time of the real loop (samples).
+    backlash_deg : float
+        Total backlash gap (deg); only time simulations see it (the analysis is linear).
+    ratio : float
+        J_load,real / J_load,nominal of this case.
+    """
+
+    label: str
+    params: TwoMassParams
+    dead_time: int
+    backlash_deg: float = 0.0
+    ratio: float = 1.0
+
+
+def _scales(name: str, values: tuple[float, ...]) -> tuple[float, ...]:
+    if len(values) == 0:
+        raise ParameterError(name, list(values), "a non-empty list of numbers > 0")
+    return tuple(check_positive(name, v) for v in values)
+
+
+@dataclass(frozen=True)
+class UncertaintySet:
+    """Plants around a nominal one (ratios and scales are dimensionless multipliers).
+
+    Parameters
+    ----------
+    ratio_min, ratio_max : float
+        Range of J_load,real / J_load,nominal (paper: 0.5-1.5).
+    ratio_points : int
+        Grid points of the ratio range (>= 2; includes both ends).
+    c_T_scales, d_T_scales : tuple of float
+        Multipliers of the shaft stiffness c_T and damping d_T (default only 1).
+    extra_dead_times : int
+        The set holds the dead times d, d+1, …, d+extra (samples).
+    backlash_deg : float
+        Total backlash gap of the extra backlash case (deg; paper Fig. 7: 2.52). 0 disables it.
+    """
+
+    ratio_min: float = 0.5
+    ratio_max: float = 1.5
+    ratio_points: int = 5
+    c_T_scales: tuple[float, ...] = (1.0,)
+    d_T_scales: tuple[float, ...] = (1.0,)
+    extra_dead_times: int = 0
+    backlash_deg: float = 2.52
+
+    def __post_init__(self) -> None:
+        lo = check_positive("tune.ratio_min", self.ratio_min)
+        hi = check_positive("tune.ratio_max", self.ratio_max)
+        if not hi > lo:
+            raise ParameterError("ratio_max", self.ratio_max, f"a number > ratio_min = {lo}")
+        if isinstance(self.ratio_points, bool) or not isinstance(self.ratio_points, int) \
+                or not 2 <= self.ratio_points <= 10_000:
+            raise ParameterError("ratio_points", self.ratio_points, "an integer in [2, 10000]")
+        object.__setattr__(self, "ratio_min", lo)
+        object.__setattr__(self, "ratio_max", hi)
+        object.__setattr__(self, "c_T_scales", _scales("tune.c_T_scales", tuple(self.c_T_scales)))
+        object.__setattr__(self, "d_T_scales", _scales("tune.d_T_scales", tuple(self.d_T_scales)))
+        object.__setattr__(self, "extra_dead_times",
+                           check_dead_time(self.extra_dead_times, "tune.extra_dead_times"))
+        object.__setattr__(self, "backlash_deg",
+                           check_nonnegative("tune.backlash_deg", self.backlash_deg))
+
+    @property
+    def ratios(self) -> np.ndarray:
+        """The J_load ratio grid."""
+        return np.linspace(self.ratio_min, self.ratio_max, self.ratio_points)
+
+    def replace(self, **changes: object) -> UncertaintySet:
+        """A copy with some fields changed (validated again)."""
+        vals = {f.name: getattr(self, f.name) for f in fields(self)}
+        vals.update(changes)
+        return UncertaintySet(**vals)  # type: ignore[arg-type]
+
+    def linear_cases(self, nominal: TwoMassParams, dead_time: int) -> list[PlantCase]:
+        """Every linear plant of the set (ratio × c_T scale × d_T scale × dead time)."""
+        out = []
+        for r in self.ratios:
+            for cs in self.c_T_scales:
+                for ds in self.d_T_scales:
+                    p = nominal.with_load_ratio(float(r)).replace(
+                        c_T=nominal.c_T * cs, d_T=nominal.d_T * ds)
+                    for dd in range(self.extra_dead_times + 1):
+                        label = f"J_load x{r:.2f}"
+                        if cs != 1.0:
+                            label += f", c_T x{cs:g}"
+                        if ds != 1.0:
+                            label += f", d_T x{ds:g}"
+                        if dd:
+                            label += f", d+{dd}"
+                        out.append(PlantCase(label, p, dead_time + dd, 0.0, float(r)))
+        return out
+
+    def simulation_cases(self, nominal: TwoMassParams, dead_time: int) -> list[PlantCase]:
+        """The linear cases plus the backlash case (nominal plant with ``backlash_deg``)."""
+        cases = self.linear_cases(nominal, dead_time)
+        if self.backlash_deg > 0.0:
+            cases.append(PlantCase(f"backlash {self.backlash_deg:g} deg", nominal, dead_time,
+                                   self.backlash_deg, 1.0))
+        return cases
+
+
+# ---- the specification ------------------------------------------------------------------
+
+REASONS: tuple[str, ...] = (
+    "invalid_settings",
+    "unstable",
+    "pole_margin",
+    "damping",
+    "noise_S_un",
+    "noise_S_yn",
+    "sim_unstable",
+    "overshoot",
+    "settling_time",
+    "shaft_torque",
+    "current",
+)
+"""Rejection reasons in the order they are checked (analysis first, then simulation)."""
+
+
+def _bound(name: str, v: float | None) -> float | None:
+    return None if v is None else check_positive(name, v)
+
+
+@dataclass(frozen=True)
+class TuneSpec:
+    """Bounds every plant of the uncertainty set must meet; ``None`` disables a bound.
+
+    Defaults: the noise bounds are the paper's operating point on the nominal kiel2010 plant
+    rounded up (S_un 49.6 dB, S_yn 12.5 dB: "no more noise amplification than the paper"),
+    the settling bound leaves room for the current-limited 10 rad/s step at J_load x1.5
+    (k_T i_max / J_total = 60 rad/s^2, so 9.8 rad/s take at least 0.163 s).
+
+    Parameters
+    ----------
+    max_pole_magnitude : float
+        Largest allowed closed-loop pole magnitude |z| (< 1: a stability margin).
+    zeta_min : float
+        Smallest allowed damping ratio of the resonant closed-loop pole pair.
+    S_un_peak_db_max, S_yn_peak_db_max : float or None
+        Bounds of the peaks of the noise sensitivities S_un, S_yn (paper eqs. 21-22, dB).
+    overshoot_pct_max : float or None
+        Overshoot of the first reference step (% of the step).
+    settling_time_s_max : float or None
+        2 % settling time of the first reference step (s).
+    peak_shaft_torque_Nm_max : float or None
+        Peak |shaft torque| over the run (Nm).
+    peak_current_A_max : float or None
+        Peak |i_sq*| over the run (A). The runtime clips to ``control.i_max``; set this below
+        it to demand head-room.
+    """
+
+    max_pole_magnitude: float = 0.999
+    zeta_min: float = 0.1
+    S_un_peak_db_max: float | None = 50.0
+    S_yn_peak_db_max: float | None = 12.5
+    overshoot_pct_max: float | None = 10.0
+    settling_time_s_max: float | None = 0.25
+    peak_shaft_torque_Nm_max: float | None = None
+    peak_current_A_max: float | None = None
+
+    def __post_init__(self) -> None:
+        m = check_positive("tune.max_pole_magnitude", self.max_pole_magnitude)
+        if m > 1.0:
+            raise ParameterError("tune.max_pole_magnitude", m, "a number in (0, 1]")
+        object.__setattr__(self, "max_pole_magnitude", m)
+        z = check_nonnegative("tune.zeta_min", self.zeta_min)
+        if z >= 1.0:
+            raise ParameterError("tune.zeta_min", z, "a number in [0, 1)")
+        object.__setattr__(self, "zeta_min", z)
+        for name in ("S_un_peak_db_max", "S_yn_peak_db_max"):
+            v = getattr(self, name)
+            if v is not None and not math.isfinite(float(v)):
+                raise ParameterError(f"tune.{name}", v, "a finite number (dB)")
+        for name in ("overshoot_pct_max", "settling_time_s_max", "peak_shaft_torque_Nm_max",
+                     "peak_current_A_max"):
+            object.__setattr__(self, name, _bound(f"tune.{name}", getattr(self, name)))
+
+    def replace(self, **changes: object) -> TuneSpec:
+        """A copy with some fields changed (validated again)."""
+        vals = {f.name: getattr(self, f.name) for f in fields(self)}
+        vals.update(changes)
+        return TuneSpec(**vals)  # type: ignore[arg-type]
+
+    def analysis_violations(self, fig: dict[str, float]) -> list[str]:
+        """Reasons (of :data:`REASONS`) why worst-case analysis figures ``fig`` fail the spec."""
+        out = []
+        mp = fig["max_pole_magnitude_over_set"]
+        if not mp < 1.0:
+            out.append("unstable")
+        elif mp > self.max_pole_magnitude:
+            out.append("pole_margin")
+        if not fig["min_damping_over_set"] >= self.zeta_min:
+            out.append("damping")
+        if self.S_un_peak_db_max is not None and not fig["S_un_peak_db"] <= self.S_un_peak_db_max:
+            out.append("noise_S_un")
+        if self.S_yn_peak_db_max is not None and not fig["S_yn_peak_db"] <= self.S_yn_peak_db_max:
+            out.append("noise_S_yn")
+        return out
+
+    def simulation_violations(self, fig: dict[str, float]) -> list[str]:
+        """Reasons why worst-case simulation figures ``fig`` fail the spec."""
+        out = []
+        if not fig["sim_stable"]:
+            out.append("sim_unstable")
+        for key, bound, reason in (
+            ("overshoot_pct", self.overshoot_pct_max, "overshoot"),
+            ("settling_time_s", self.settling_time_s_max, "settling_time"),
+            ("peak_shaft_torque_Nm", self.peak_shaft_torque_Nm_max, "shaft_torque"),
+            ("peak_current_A", self.peak_current_A_max, "current"),
+        ):
+            if bound is not None and not fig[key] <= bound:
+                out.append(reason)
+        return out
+
+
+# ---- the search space --------------------------------------------------------------------
+
+PARAMETERS: tuple[str, ...] = ("Np", "Nu", "lam", "tau", "T_order")
+"""The searched parameters, in the order of the unit-cube coordinates."""
+
+
+@dataclass(frozen=True)
+class SearchSpace:
+    """Ranges of the searched GPC parameters.
+
+    N_p and λ are sampled log-uniformly, τ uniformly, N_u and the T order n uniformly over
+    their integers. δ stays fixed: with constant weights the gain vector K depends on λ/δ only
+    (``K = δ g / (δ Σg² + λ)`` for N_u = 1), so searching λ at fixed δ covers every ratio.
+
+    Parameters
+    ----------
+    Np_min, Np_max : int
+        Prediction horizon range (samples); N2 = Np, N1 = max(d, 1).
+    Nu_max : int
+        Largest control horizon (samples); N_u ranges over 1..Nu_max.
+    lam_min, lam_max : float
+        Control weighting range (A^-2 with SI scaling).
+    delta : float
+        Fixed command weighting ((rad/s)^-2).
+    tau_min, tau_max : float
+        Range of the T-filter root τ of eq. (19).
+    T_order_max : int
+        Largest T-filter order n; n ranges over 0..T_order_max.
+    """
+
+    Np_min: int = 20
+    Np_max: int = 600
+    Nu_max: int = 4
+    lam_min: float = 1e-3
+    lam_max: float = 1e3
+    delta: float = 0.4
+    tau_min: float = 0.5
+    tau_max: float = 0.99
+    T_order_max: int = 3
+    fixed: dict[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for lo, hi in (("Np_min", "Np_max"), ("lam_min", "lam_max"), ("tau_min", "tau_max")):
+            a, b = getattr(self, lo), getattr(self, hi)
+            check_positive(f"tune.{lo}", a)
+            if not b >= a:
+                raise ParameterError(f"tune.{hi}", b, f"a number >= tune.{lo} = {a}")
+        if self.tau_max >= 1.0:
+            raise ParameterError("tune.tau_max", self.tau_max, "a number < 1")
+        if int(self.Nu_max) < 1:
+            raise ParameterError("tune.Nu_max", self.Nu_max, "an integer >= 1")
+        if int(self.T_order_max) < 0:
+            raise ParameterError("tune.T_order_max", self.T_order_max, "an integer >= 0")
+        check_positive("tune.delta", self.delta)
+        unknown = set(self.fixed) - set(PARAMETERS)
+        if unknown:
+            raise ParameterError("fixed", sorted(unknown), f"names among {PARAMETERS}")
+
+    @property
+    def dim(self) -> int:
+        """Number of unit-cube coordinates (one per parameter of :data:`PARAMETERS`)."""
+        return len(PARAMETERS)
+
+    def from_unit(self, u: np.ndarray) -> dict[str, float | int]:
+        """Map a point of the unit cube [0, 1)^5 to a candidate (parameter dict)."""
+        u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0 - 1e-12)
+        lnp = math.log(self.Np_min) + u[0] * (math.log(self.Np_max) - math.log(self.Np_min))
+        cand: dict[str, float | int] = {
+            "Np": int(round(math.exp(lnp))),
+            "Nu": 1 + int(u[1] * self.Nu_max),
+            "lam": float(10 ** (math.log10(self.lam_min)
+                                + u[2] * (math.log10(self.lam_max) - math.log10(self.lam_min)))),
+            "tau": float(self.tau_min + u[3] * (self.tau_max - self.tau_min)),
+            "T_order": int(u[4] * (self.T_order_max + 1)),
+        }
+        cand.update(self.fixed)
+        return cand
+
+    def clip(self, cand: dict[str, float | int]) -> dict[str, float | int]:
+        """``cand`` with every parameter clipped into its range (integers rounded)."""
+        out = dict(cand)
+        out["Np"] = int(min(max(round(out["Np"]), self.Np_min), self.Np_max))
+        out["Nu"] = int(min(max(round(out["Nu"]), 1), self.Nu_max))
+        out["lam"] = float(min(max(out["lam"], self.lam_min), self.lam_max))
+        out["tau"] = float(min(max(out["tau"], self.tau_min), self.tau_max))
+        out["T_order"] = int(min(max(round(out["T_order"]), 0), self.T_order_max))
+        out.update(self.fixed)
+        return out
+
+    def settings(self, cand: dict[str, float | int]) -> GPCSettings:
+        """The :class:`GPCSettings` of a candidate (N1, N2 default: max(d, 1), Np)."""
+        return GPCSettings(N_p=int(cand["Np"]), N_u=int(cand["Nu"]), lam=float(cand["lam"]),
+                           delta=float(cand.get("delta", self.delta)), tau=float(cand["tau"]),
+                           T_order=int(cand["T_order"]))
+
+
+def candidate_of(settings: GPCSettings) -> dict[str, float | int]:
+    """The candidate dict of constant-weight, default-horizon GPC settings."""
+    if np.ndim(settings.lam) or np.ndim(settings.delta):
+        raise ParameterError("settings", "weight sequences", "constant λ and δ")
+    return {"Np": settings.N_p, "Nu": settings.N_u, "lam": float(settings.lam),
+            "delta": float(settings.delta), "tau": settings.tau, "T_order": settings.T_order}
+
+
+PAPER_OPERATING_POINT: dict[str, float | int] = {
+    "Np": 600, "Nu": 1, "lam": 20.0, "delta": 0.4, "tau": 0.97, "T_order": 2,
+}
+"""The paper's operating point (fs = 3 kHz, Np = 600, λ = 20, δ = 0.4, T = (1-0.97 z^-1)^2)."""

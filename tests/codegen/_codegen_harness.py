@@ -1,0 +1,277 @@
+"""Shared helpers of the codegen tests: a C harness around the generated controller.
+
+The harness reads commands on stdin, one per line, and prints one line per output::
+
+    i y0 u0        gpc_init                       (no output)
+    l u_max        gpc_set_limit                  (no output)
+    s y w          gpc_step        -> "u fault fault_count"
+    c y w          gpc_compute     -> "u_requested"
+    u u_applied    gpc_update                     (no output)
+    P nA A.. nN num.. y0 N   closed loop against A y = num u (num = z^-(d+1) B); then N lines
+                   "w n dist": reference, additive measurement error (may be nan), input
+                   disturbance (A) -> per step "u y"
+
+Numbers are printed with %.17g (exact round trip of a double).
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from gpcdrive.codegen import CCode
+from gpcdrive.control.rst import RSTController
+
+CC = shutil.which("cc")
+CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+
+HARNESS = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include "@P@.h"
+
+#define MAXN 64
+int main(void)
+{
+    @P@_state_t s;
+    char op[4];
+    double a, b;
+    @P@_init(&s, 0.0, 0.0);
+    while (scanf("%3s", op) == 1) {
+        if (op[0] == 'i') { if (scanf("%lf %lf", &a, &b) != 2) return 3; @P@_init(&s, a, b); }
+        else if (op[0] == 'l') { if (scanf("%lf", &a) != 1) return 3; @P@_set_limit(&s, a); }
+        else if (op[0] == 's') {
+            double u;
+            if (scanf("%lf %lf", &a, &b) != 2) return 3;
+            u = @P@_step(&s, a, b);
+            printf("%.17g %u %u\n", u, (unsigned)s.fault, (unsigned)s.fault_count);
+        }
+        else if (op[0] == 'c') {
+            if (scanf("%lf %lf", &a, &b) != 2) return 3;
+            printf("%.17g\n", @P@_compute(&s, a, b));
+        }
+        else if (op[0] == 'u') { if (scanf("%lf", &a) != 1) return 3; @P@_update(&s, a); }
+        else if (op[0] == 'P') {
+            double A[MAXN], num[MAXN], yh[MAXN], uh[MAXN], y0;
+            int nA, nN, i, j;
+            long N, t;
+            if (scanf("%d", &nA) != 1 || nA > MAXN) return 3;
+            for (i = 0; i < nA; ++i) if (scanf("%lf", &A[i]) != 1) return 3;
+            if (scanf("%d", &nN) != 1 || nN > MAXN) return 3;
+            for (i = 0; i < nN; ++i) if (scanf("%lf", &num[i]) != 1) return 3;
+            if (scanf("%lf %ld", &y0, &N) != 2) return 3;
+            for (i = 0; i < MAXN; ++i) { yh[i] = y0; uh[i] = 0.0; }
+            @P@_init(&s, y0, 0.0);
+            for (t = 0; t < N; ++t) {
+                double w, n, dist, y = 0.0, u;
+                if (scanf("%lf %lf %lf", &w, &n, &dist) != 3) return 3;
+                for (j = 1; j < nN; ++j) y += num[j] * uh[j - 1];
+                for (i = 1; i < nA; ++i) y -= A[i] * yh[i - 1];
+                u = @P@_step(&s, y + n, w);
+                for (i = nA - 1; i > 0; --i) yh[i] = yh[i - 1];
+                yh[0] = y;
+                for (j = nN - 1; j > 0; --j) uh[j] = uh[j - 1];
+                uh[0] = u + dist;
+                printf("%.17g %.17g\n", u, y);
+            }
+        }
+        else return 4;
+    }
+    return 0;
+}
+"""
+
+
+def build(code: CCode, directory: Path, extra_flags: tuple[str, ...] = ()) -> Path:
+    """Write the generated files and the harness into ``directory``; compile; return the exe."""
+    directory.mkdir(parents=True, exist_ok=True)
+    for name, text in code.files().items():
+        (directory / name).write_text(text)
+    (directory / "harness.c").write_text(HARNESS.replace("@P@", code.prefix))
+    exe = directory / "harness"
+    cmd = [CC, *CFLAGS, *extra_flags, "-o", str(exe), str(directory / "harness.c"),
+           str(directory / code.source_name)]
+    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    return exe
+
+
+def run(exe: Path, commands: list[str]) -> list[list[float]]:
+    """Feed ``commands`` to the harness; the printed lines as lists of floats."""
+    out = subprocess.run([str(exe)], input="\n".join(commands) + "\n", capture_output=True,
+                         text=True, check=True, timeout=60)
+    return [[float(x) for x in line.split()] for line in out.stdout.splitlines()]
+
+
+def f17(x: float) -> str:
+    """%.17g of x (exact round trip); nan/inf as C's strtod reads them."""
+    if math.isnan(x):
+        return "nan"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return repr(float(x))
+
+
+def random_session(seed: int, n: int, i_max: float, y0: float = 40.0) -> list[tuple]:
+    """A random command sequence: speed random walk, reference steps, saturation episodes
+    (big reference jumps, limit changes), NaN / inf inputs, re-inits and split periods."""
+    rng = np.random.default_rng(seed)
+    cmds: list[tuple] = [("i", y0, 0.0)]
+    y, w = y0, y0
+    for _ in range(n):
+        r = rng.random()
+        if r < 0.01:
+            w = y0 + rng.uniform(-30.0, 30.0)        # big step: saturates
+        elif r < 0.03:
+            w = w + rng.normal(0.0, 1.0)
+        y += rng.normal(0.0, 0.05) + 0.002 * (w - y)
+        ym, wm = y, w
+        r2 = rng.random()
+        if r2 < 0.01:
+            ym = math.nan
+        elif r2 < 0.013:
+            wm = math.inf if rng.random() < 0.5 else -math.inf
+        elif r2 < 0.016:
+            wm = math.nan
+        if rng.random() < 0.005:
+            cmds.append(("l", float(rng.uniform(0.5, 2.0) * i_max)))
+        if rng.random() < 0.001:
+            cmds.append(("i", y, float(rng.uniform(-i_max, i_max))))
+        if rng.random() < 0.05:
+            cmds.append(("c", ym, wm))
+            cmds.append(("u_ext", 0.5))  # external limiter at half the limit
+        else:
+            cmds.append(("s", ym, wm))
+    return cmds
+
+
+def python_reference(rst, i_max: float, cmds: list[tuple]) -> tuple[list[str], list[list[float]]]:
+    """Run ``cmds`` through the Python :class:`RSTController`; returns the harness commands
+    and the expected output lines."""
+    ctl = RSTController(rst, u_max=i_max)
+    lines: list[str] = []
+    expect: list[list[float]] = []
+    last_req = 0.0
+    for c in cmds:
+        if c[0] == "i":
+            ctl = RSTController(rst, u_max=i_max, y0=c[1], u0=c[2])
+            lines.append(f"i {f17(c[1])} {f17(c[2])}")
+        elif c[0] == "l":
+            ctl.set_limit(c[1])
+            lines.append(f"l {f17(c[1])}")
+        elif c[0] == "s":
+            u = ctl.step(c[1], c[2])
+            lines.append(f"s {f17(c[1])} {f17(c[2])}")
+            expect.append([u, float(ctl.fault), float(ctl.fault_count)])
+        elif c[0] == "c":
+            last_req = ctl.compute(c[1], c[2])
+            lines.append(f"c {f17(c[1])} {f17(c[2])}")
+            expect.append([last_req])
+        elif c[0] == "u_ext":
+            lim = c[1] * ctl.limits[1]
+            ua = min(max(last_req, -lim), lim)
+            ctl.update(ua)
+            lines.append(f"u {f17(ua)}")
+    return lines, expect
+
+
+def plant_commands(model, y0: float, w: np.ndarray, noise: np.ndarray,
+                   dist: np.ndarray) -> list[str]:
+    """The harness's closed-loop command for plant ``model`` (DiscreteModel)."""
+    A, num = model.A, model.num
+    head = (f"P {A.size} " + " ".join(f17(a) for a in A) + f" {num.size} "
+            + " ".join(f17(b) for b in num) + f" {f17(y0)} {w.size}")
+    return [head] + [f"{f17(a)} {f17(b)} {f17(c)}" for a, b, c in zip(w, noise, dist,
+                                                                         strict=True)]
+
+
+def python_closed_loop(rst, i_max: float, model, y0: float, w: np.ndarray, noise: np.ndarray,
+                       dist: np.ndarray) -> np.ndarray:
+    """The harness's closed loop in Python (same operation order), with RSTController."""
+    A, num = [float(a) for a in model.A], [float(b) for b in model.num]
+    nA, nN = len(A), len(num)
+    yh = [y0] * 64
+    uh = [0.0] * 64
+    ctl = RSTController(rst, u_max=i_max, y0=y0, u0=0.0)
+    out = np.empty((w.size, 2))
+    for t in range(w.size):
+        y = 0.0
+        for j in range(1, nN):
+            y += num[j] * uh[j - 1]
+        for i in range(1, nA):
+            y -= A[i] * yh[i - 1]
+        u = ctl.step(y + float(noise[t]), float(w[t]))
+        yh = [y] + yh[:-1]
+        uh = [u + float(dist[t])] + uh[:-1]
+        out[t] = u, y
+    return out
+
+
+U32 = 2.0**-24  # unit roundoff of IEEE-754 binary32
+
+
+def float_error_bound(rst, i_max: float, model, y0: float, w: np.ndarray,
+                      noise: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, float]:
+    """Reference closed loop (Python, double) and a first-order bound of the float controller's
+    deviation from it, valid while the limit is inactive.
+
+    Derivation (docs/codegen.md): the float controller is the exact one plus an equation error
+    δ(t) on ``R Δu = g T w - S y`` (rounded coefficients, products and sums: ≤ γ_{k+3}·Σ|c_i x_i|
+    by Higham's dot-product bound, k terms; the rounded integrator u = u(t-1) + v and increment
+    a = u - u(t-1): ≤ u·Σ|T_i|·max|u| + u·Σ|Γ_i|·max|a|) and input roundings n_y, n_w (≤ u·|y|,
+    u·|w|). With the plant ``A y = z^-(d+1) B u`` the error obeys
+    ``e_u = A (δ - S n_y + g T n_w) / P`` (P the closed-loop polynomial), hence
+    ``|e_u(t)| ≤ ||A/P||₁ max δ + ||S A/P||₁ max n_y + ||gT A/P||₁ max n_w``.
+    """
+    from gpcdrive import poly
+    from gpcdrive.control import kernels as k
+
+    dev = rst.deviation_form()
+    St, gTt, T, G = (np.asarray(dev[n], float) for n in ("St", "gTt", "T", "Gamma"))
+    nt, nG, nS = T.size - 1, G.size, St.size
+    kterms = 1 + St.size + gTt.size + nt + nG
+    gam = (kterms + 3) * U32 / (1 - (kterms + 3) * U32)
+    A, num = [float(a) for a in model.A], [float(b) for b in model.num]
+    yh, uh = [y0] * 64, [0.0] * 64
+    ctl = RSTController(rst, u_max=i_max, y0=y0, u0=0.0)
+    out = np.empty((w.size, 2))
+    dv_max = 0.0
+    a_max = 0.0
+    for t in range(w.size):
+        y = 0.0
+        for j in range(1, len(num)):
+            y += num[j] * uh[j - 1]
+        for i in range(1, len(A)):
+            y -= A[i] * yh[i - 1]
+        s = ctl.state
+        sv = k.RST_HIST
+        sa, sy = sv + nt, sv + nt + nG
+        sw = sy + nS
+        ym, wt = y + float(noise[t]), float(w[t])
+        terms = (abs(dev["gT1"] * (wt - ym)) + abs(St[0] * (ym - s[k.RST_Y_PREV]))
+                 + float(np.abs(St[1:]) @ np.abs(s[sy:sy + nS - 1]))
+                 + abs(gTt[0] * (wt - s[k.RST_W_PREV]))
+                 + float(np.abs(gTt[1:]) @ np.abs(s[sw:sw + gTt.size - 1]))
+                 + float(np.abs(T[1:]) @ np.abs(s[sv:sv + nt]))
+                 + float(np.abs(G) @ np.abs(s[sa:sa + nG])))
+        u_prev = ctl.u
+        u = ctl.step(ym, wt)
+        dv_max = max(dv_max, gam * terms)
+        a_max = max(a_max, abs(u - u_prev))
+        yh = [y] + yh[:-1]
+        uh = [u + float(dist[t])] + uh[:-1]
+        out[t] = u, y
+    N = w.size
+    P = rst.characteristic_polynomial(model)
+    l1 = lambda numer: float(np.sum(np.abs(poly.series(numer, P, N))))  # noqa: E731
+    delta_max = (dv_max + U32 * float(np.sum(np.abs(T))) * float(np.max(np.abs(out[:, 0])))
+                 + U32 * float(np.sum(np.abs(G))) * a_max)
+    y_max = float(np.max(np.abs(out[:, 1] + np.nan_to_num(noise))))
+    w_max = float(np.max(np.abs(w)))
+    bound = (l1(model.A) * delta_max
+             + l1(poly.mul(rst.S, model.A)) * U32 * y_max
+             + l1(poly.mul(rst.reference_gain * rst.T, model.A)) * U32 * w_max)
+    return out, bound

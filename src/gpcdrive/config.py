@@ -206,7 +206,53 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "L_lr": pos(0.20 * (1 / 0.95 - 1), "rotor leakage inductance (chosen: L_m/L_r = 0.95, "
                     "so k_T(0.6 Vs) = 1.71 Nm/A)", "H"),
     },
-    "tune": {},
+    "tune": {
+        # uncertainty set (J_load range: analysis.ratio_min .. analysis.ratio_max)
+        "ratio_points": _int(5, "J_load ratio grid of the search (the verification uses "
+                             "analysis.ratio_points)", 2, 1000),
+        "c_T_scales": Field("floats", [1.0], "c_T multipliers of the uncertainty set",
+                            lo=0.0, lo_open=True),
+        "d_T_scales": Field("floats", [1.0], "d_T multipliers of the uncertainty set",
+                            lo=0.0, lo_open=True),
+        "extra_dead_times": _int(0, "the set holds dead times d .. d + extra", 0, 100,
+                                 "samples"),
+        "backlash_deg": nonneg(2.52, "backlash gap of the extra simulated case (paper Fig. 7; "
+                               "0: none)", "deg", hi=360.0, hi_open=True),
+        # specification, worst case over the set
+        "max_pole_magnitude": Field("float", 0.999, "largest closed-loop pole magnitude",
+                                    lo=0.0, lo_open=True, hi=1.0),
+        "zeta_min": Field("float", 0.1, "smallest damping ratio of the resonant pole pair",
+                          lo=0.0, hi=1.0, hi_open=True),
+        "S_un_peak_db_max": Field("float", 50.0, "largest peak of S_un (eq. 21)", "dB"),
+        "S_yn_peak_db_max": Field("float", 12.5, "largest peak of S_yn (eq. 22)", "dB"),
+        "overshoot_pct_max": pos(10.0, "largest overshoot of either step", "%"),
+        "settling_time_s_max": pos(0.25, "largest 2 % settling time of either step", "s"),
+        "peak_shaft_torque_Nm_max": pos(None, "largest |shaft torque| (unset: no bound)", "Nm",
+                                        optional=True),
+        "peak_current_A_max": pos(None, "largest |i_sq*| (unset: no bound; the runtime clips "
+                                  "to control.i_max)", "A", optional=True),
+        # scenario of the simulations
+        "step_rad_s": Field("float", 10.0, "reference step from sim.w0, and back", "rad/s"),
+        "hold_s": pos(0.3, "duration of each of the two steps", "s", hi=100.0),
+        # search space
+        "Np_min": _int(20, "smallest prediction horizon", 1, 100_000, "samples"),
+        "Np_max": _int(600, "largest prediction horizon", 1, 100_000, "samples"),
+        "Nu_max": _int(4, "largest control horizon", 1, 100, "samples"),
+        "lam_min": pos(1e-3, "smallest control weighting lambda", "A^-2"),
+        "lam_max": pos(1e3, "largest control weighting lambda", "A^-2"),
+        "delta": pos(0.4, "fixed command weighting (only lambda/delta matters)", "(rad/s)^-2"),
+        "tau_min": Field("float", 0.5, "smallest T-filter root", lo=0.0, hi=1.0, hi_open=True),
+        "tau_max": Field("float", 0.99, "largest T-filter root", lo=0.0, hi=1.0, hi_open=True),
+        "T_order_max": _int(3, "largest T-filter order n", 0, 10),
+        # search effort
+        "samples": _int(2048, "Sobol points of the coarse stage", 1, 10_000_000),
+        "refine_budget": _int(150, "candidates of the local refinement", 0, 1_000_000),
+        "refine_starts": _int(3, "refinement starts (best coarse candidates)", 1, 100),
+        "seed": _int(0, "Sobol scrambling seed", 0, 2**32 - 1),
+        "workers": _int(0, "worker processes (0: all cores)", 0, 1024),
+        "freq_points": _int(512, "frequency points of the sensitivity peaks", 16, 100_000),
+        "max_pareto": _int(8, "Pareto members re-verified and returned", 0, 1000),
+    },
 }
 """Every configuration key. Sections without keys are reserved for later commands."""
 

@@ -42,8 +42,8 @@ from gpcdrive.errors import ParameterError
 from gpcdrive.plant.two_mass import check_positive
 
 # ---- packed machine parameters (see pack) -----------------------------------------------------
-IP_P, IP_RS, IP_RR, IP_LM, IP_LR, IP_LSIG, IP_KR, IP_RSIG = range(8)
-N_MACHINE = 8
+IP_P, IP_RS, IP_RR, IP_LM, IP_LR, IP_LSIG, IP_KR, IP_RSIG, IP_INV_TAU_R, IP_INV_LSIG = range(10)
+N_MACHINE = 10
 # electrical state: [i_alpha, i_beta, psi_alpha, psi_beta] (A, A, Vs, Vs)
 N_ELEC = 4
 
@@ -174,7 +174,8 @@ class InductionMachineParams:
     def pack(self) -> np.ndarray:
         """Packed parameter array of the numba model (indices ``IP_*``)."""
         return np.array([self.pole_pairs, self.R_s, self.R_r, self.L_m, self.L_r,
-                         self.L_sigma, self.k_r, self.R_sigma], dtype=np.float64)
+                         self.L_sigma, self.k_r, self.R_sigma, 1.0 / self.tau_r,
+                         1.0 / self.L_sigma], dtype=np.float64)
 
     def summary(self) -> dict[str, float]:
         """Derived values for reports (SI)."""
@@ -187,25 +188,29 @@ class InductionMachineParams:
 
 
 @njit(cache=True)
-def im_deriv(xe, u_a, u_b, w_m, ip, dx):
-    """dx/dt of the electrical state ``xe = [i_α, i_β, ψ_α, ψ_β]`` for stator voltage (u_a, u_b)
-    (V) and mechanical speed ``w_m`` (rad/s); stationary frame."""
+def im_deriv(x, o, u_a, u_b, w_m, ip, dx):
+    """Write dx/dt of the electrical state ``x[o:o+4] = [i_α, i_β, ψ_α, ψ_β]`` into
+    ``dx[o:o+4]`` for stator voltage (u_a, u_b) (V) and mechanical speed ``w_m`` (rad/s);
+    stationary frame. (The offset ``o`` lets a kernel embed the state in a larger vector.)"""
+    ia = x[o]
+    ib = x[o + 1]
+    pa = x[o + 2]
+    pb = x[o + 3]
     w_el = ip[IP_P] * w_m
-    a = ip[IP_RR] / ip[IP_LR]  # 1/τ_r
-    dpa = a * (ip[IP_LM] * xe[0] - xe[2]) - w_el * xe[3]
-    dpb = a * (ip[IP_LM] * xe[1] - xe[3]) + w_el * xe[2]
+    a = ip[IP_INV_TAU_R]
     kr = ip[IP_KR]
-    inv_l = 1.0 / ip[IP_LSIG]
-    dx[0] = (u_a - ip[IP_RSIG] * xe[0] + kr * (a * xe[2] + w_el * xe[3])) * inv_l
-    dx[1] = (u_b - ip[IP_RSIG] * xe[1] + kr * (a * xe[3] - w_el * xe[2])) * inv_l
-    dx[2] = dpa
-    dx[3] = dpb
+    inv_l = ip[IP_INV_LSIG]
+    rs = ip[IP_RSIG]
+    dx[o] = (u_a - rs * ia + kr * (a * pa + w_el * pb)) * inv_l
+    dx[o + 1] = (u_b - rs * ib + kr * (a * pb - w_el * pa)) * inv_l
+    dx[o + 2] = a * (ip[IP_LM] * ia - pa) - w_el * pb
+    dx[o + 3] = a * (ip[IP_LM] * ib - pb) + w_el * pa
 
 
 @njit(cache=True)
-def im_torque(xe, ip):
-    """Air-gap torque 1.5 p k_r (ψ_r × i_s) (Nm)."""
-    return 1.5 * ip[IP_P] * ip[IP_KR] * (xe[2] * xe[1] - xe[3] * xe[0])
+def im_torque(x, o, ip):
+    """Air-gap torque 1.5 p k_r (ψ_r × i_s) (Nm) of the electrical state ``x[o:o+4]``."""
+    return 1.5 * ip[IP_P] * ip[IP_KR] * (x[o + 2] * x[o + 1] - x[o + 3] * x[o])
 
 
 def steady_state_elec(m: InductionMachineParams, psi_R: float, i_sq: float,

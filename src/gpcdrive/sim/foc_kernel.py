@@ -10,8 +10,8 @@ Timing of one control period k (sampling instant t_k = k T_s)::
     inverter: u_αβ*(k) is applied during [t_{k+n}, t_{k+n+1}) (n = PWM delay, default 1),
               averaged VSI: the voltage vector is constant over a period and limited to U_DC/√3
               by the current controller (its anti-windup sees the limited value)
-    plant: ``n_sub`` RK4 sub-steps of the joint state [i_α, i_β, ψ_α, ψ_β, ω_drive, ω_load,
-           twist, φ_drive] over [t_k, t_{k+1}) with the applied voltage and load torque held.
+    plant: ``n_sub`` RK4 sub-steps of the joint state [ω_drive, ω_load, twist, i_α, i_β, ψ_α,
+           ψ_β, φ_drive] over [t_k, t_{k+1}) with the applied voltage and load torque held.
 
 Everything recorded in row k of ``out`` refers to t_k (states) or to the period starting at t_k
 (references computed at t_k, peak stator current over the period).
@@ -31,9 +31,11 @@ from gpcdrive.sim.kernels import CTL_GPC, CTL_PI, ctl_step, profile_value
 from gpcdrive.sim.mechanics import shaft_torque, two_mass_deriv
 from gpcdrive.sim.sensors import measure_speed
 
-# joint plant state
+# joint plant state: the two-mass state first (so gpcdrive.sim.mechanics.two_mass_deriv acts on
+# it directly), then the machine's electrical state, then the motor angle
 N_X = 8
-X_IA, X_IB, X_PA, X_PB, X_WD, X_WL, X_TW, X_PHI = range(N_X)
+X_WD, X_WL, X_TW, X_IA, X_IB, X_PA, X_PB, X_PHI = range(N_X)
+X_ELEC = X_IA  # offset of [i_α, i_β, ψ_α, ψ_β]
 
 # speed-controller kinds: CTL_GPC (RST kernel rst_step), CTL_PI (gpcdrive.control.pi), or
 CTL_EXTERNAL = 2  # i_sq* given as an array (current-loop tests)
@@ -54,20 +56,14 @@ OUT_NAMES = ("w_drive", "w_load", "twist", "M_shaft", "M_motor", "M_load", "w_me
 
 @njit(cache=True)
 def _deriv(x, u_a, u_b, M_load, ip, mp, dx):
-    im_deriv(x[0:4], u_a, u_b, x[X_WD], ip, dx[0:4])
-    M = im_torque(x[0:4], ip)
-    two_mass_deriv(x[4:7], M, M_load, mp, dx[4:7])
+    im_deriv(x, X_ELEC, u_a, u_b, x[X_WD], ip, dx)
+    two_mass_deriv(x, im_torque(x, X_ELEC, ip), M_load, mp, dx)
     dx[X_PHI] = x[X_WD]
 
 
 @njit(cache=True)
-def drive_rk4(x, u_a, u_b, M_load, ip, mp, h, work):
-    """One RK4 step of length h (s) of the joint state; ``work`` is a (5, N_X) scratch array."""
-    k1 = work[0]
-    k2 = work[1]
-    k3 = work[2]
-    k4 = work[3]
-    xt = work[4]
+def drive_rk4(x, u_a, u_b, M_load, ip, mp, h, k1, k2, k3, k4, xt):
+    """One RK4 step of length h (s) of the joint state; k1..k4, xt: scratch arrays (N_X)."""
     _deriv(x, u_a, u_b, M_load, ip, mp, k1)
     for i in range(N_X):
         xt[i] = x[i] + 0.5 * h * k1[i]
@@ -98,7 +94,11 @@ def run_foc(n_steps, n_sub, x, mp, ip, fp, fs, kind, coef, cstate, sp, ss, rng, 
     h = Ts / n_sub
     nd = u_buf.shape[0]
     head = 0
-    work = np.zeros((5, N_X))
+    k1 = np.zeros(N_X)
+    k2 = np.zeros(N_X)
+    k3 = np.zeros(N_X)
+    k4 = np.zeros(N_X)
+    xt = np.zeros(N_X)
     u_new = np.zeros(2)
     for k in range(n_steps):
         w_ref = profile_value(ref_k, ref_v, w0, k)
@@ -125,7 +125,7 @@ def run_foc(n_steps, n_sub, x, mp, ip, fp, fs, kind, coef, cstate, sp, ss, rng, 
         out[O_W_LOAD, k] = x[X_WL]
         out[O_TWIST, k] = x[X_TW]
         out[O_M_SHAFT, k] = shaft_torque(x[X_TW], x[X_WD] - x[X_WL], mp)
-        out[O_M_MOTOR, k] = im_torque(x[0:4], ip)
+        out[O_M_MOTOR, k] = im_torque(x, X_ELEC, ip)
         out[O_M_LOAD, k] = ml
         out[O_W_MEAS, k] = w_meas
         out[O_W_REF, k] = w_ref
@@ -158,7 +158,7 @@ def run_foc(n_steps, n_sub, x, mp, ip, fp, fs, kind, coef, cstate, sp, ss, rng, 
         # ---- plant over [t_k, t_{k+1})
         i_pk = math.sqrt(x[X_IA] * x[X_IA] + x[X_IB] * x[X_IB])
         for _ in range(n_sub):
-            drive_rk4(x, u_a, u_b, ml, ip, mp, h, work)
+            drive_rk4(x, u_a, u_b, ml, ip, mp, h, k1, k2, k3, k4, xt)
             i_abs = math.sqrt(x[X_IA] * x[X_IA] + x[X_IB] * x[X_IB])
             if i_abs > i_pk:
                 i_pk = i_abs

@@ -176,12 +176,12 @@ def build_foc_scenario(config: Config, design: GPCDesign | None = None,
     fp = f.pack_foc(estimator_machine(dc), st, Ts)
     fs = np.zeros(f.FOC_STATE_SIZE)
     x0 = np.zeros(fk.N_X)
-    x0[fk.X_WD:fk.X_TW + 1] = xm0
+    x0[fk.X_WD:fk.X_TW + 1] = xm0  # [w_drive, w_load, twist]
     nd = st.pwm_delay
     u_buf = np.zeros((nd, 2))
     if magnetised:
         xe0 = steady_state_elec(m, psi, i_sq0, 0.0)
-        x0[:4] = xe0
+        x0[fk.X_ELEC:fk.X_ELEC + 4] = xe0
         u_dq = m.steady_state_voltage(psi, i_sq0, w0)
         if math.hypot(*u_dq) > st.U_max:
             raise ConfigError(f"sim.w0 = {w0} is invalid: the steady start needs |u_s| = "

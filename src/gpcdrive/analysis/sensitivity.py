@@ -20,7 +20,9 @@ i.e. S_un and S_yn are the standard functions for a disturbance coloured by the 
 (the CARIMA noise model ``T ξ/Δ`` of eq. 1 with C = T). Units: S, T_comp, S_G, S_yn are
 dimensionless; CS and S_un are in A per rad/s (u per y).
 
-All evaluation is vectorised over the frequency grid (Horner over the few coefficients).
+All evaluation is vectorised over the frequency grid (Horner over the few coefficients) and
+done factor by factor (R, Δ, A, z^-(d+1) B, S, T evaluated separately): the expanded
+numerators have zeros at and near z = 1 and lose most digits at low frequencies.
 """
 
 from __future__ import annotations
@@ -63,6 +65,29 @@ def sensitivity_polynomials(rst: RST, plant: DiscreteModel | None = None
     return nums, P
 
 
+def _base_polynomials(rst: RST, p: DiscreteModel) -> dict[str, np.ndarray]:
+    return {"R": rst.R, "S": rst.S, "T": rst.T, "A": p.A, "N": p.num}
+
+
+def _evaluate(base: dict[str, np.ndarray], z: np.ndarray) -> dict[str, np.ndarray]:
+    """Every function of :data:`NAMES` at the points ``z``, evaluated factor by factor.
+
+    The expanded numerators (e.g. T·R·Δ·A) have zeros at z = 1 and near it; evaluating them
+    expanded loses most digits at low frequencies, so each factor is evaluated on its own and
+    P as ``R·Δ·A + N·S`` (N = z^-(d+1) B).
+    """
+    v = {k: poly.evaluate(c, z) for k, c in base.items()}
+    dz = 1.0 - 1.0 / z
+    rda = v["R"] * dz * v["A"]
+    ns = v["N"] * v["S"]
+    P = rda + ns
+    out = {"S": rda / P, "T_comp": ns / P, "CS": v["S"] * v["A"] / P}
+    out["S_G"] = out["T_comp"]
+    out["S_un"] = -v["T"] * out["CS"]
+    out["S_yn"] = v["T"] * out["S"]
+    return out
+
+
 def frequency_grid(Ts: float, n_freq: int = 2000, f_min_hz: float | None = None) -> np.ndarray:
     """Logarithmic grid of ``n_freq`` frequencies (Hz) from ``f_min_hz`` (default Nyquist/10^4)
     to the Nyquist frequency ``1/(2 Ts)`` inclusive."""
@@ -97,9 +122,11 @@ class SensitivityResult:
     S, T_comp, CS : ndarray (complex)
         Standard sensitivity, complementary sensitivity and control sensitivity C/(1+GC).
     numerators : dict
-        Numerator polynomial of each function (ascending powers of z^-1).
+        Numerator polynomial of each function (ascending powers of z^-1), expanded.
     denominator : ndarray
-        The common denominator P (closed-loop characteristic polynomial).
+        The common denominator P (closed-loop characteristic polynomial), expanded.
+    base : dict
+        The factors R, S, T, A and N = z^-(d+1) B the values are computed from.
     """
 
     f_hz: np.ndarray
@@ -112,6 +139,7 @@ class SensitivityResult:
     CS: np.ndarray
     numerators: dict[str, np.ndarray] = field(repr=False)
     denominator: np.ndarray = field(repr=False)
+    base: dict[str, np.ndarray] = field(repr=False)
 
     def _check(self, name: str) -> None:
         if name not in NAMES:
@@ -130,24 +158,34 @@ class SensitivityResult:
         """Exact value of ``name`` at the frequencies ``f_hz`` (Hz), from the polynomials."""
         self._check(name)
         f = np.asarray(f_hz, dtype=float)
-        z = np.exp(2j * np.pi * f * self.Ts)
-        v = poly.evaluate(self.numerators[name], z) / poly.evaluate(self.denominator, z)
-        return complex(v) if v.ndim == 0 else v
+        z = np.exp(2j * np.pi * np.atleast_1d(f) * self.Ts)
+        v = _evaluate(self.base, z)[name]
+        return complex(v[0]) if f.ndim == 0 else v
 
-    def peak(self, name: str) -> tuple[float, float]:
+    def peak(self, name: str, n_candidates: int = 6) -> tuple[float, float]:
         """``(peak_db, peak_hz)``: largest magnitude of ``name`` on [f_min, Nyquist].
 
-        Located on the grid, then refined by a bounded scalar search between the neighbouring
-        grid points (so a sharp resonance between two grid points is not missed by much).
+        Candidates: the ``n_candidates`` largest local maxima of the grid and the frequencies
+        of the closed-loop poles with ``|z| > 0.9`` (a lightly damped pole gives a peak
+        narrower than the grid spacing); each is refined by a bounded scalar search between
+        its neighbouring grid points.
         """
+        f = self.f_hz
         m = np.abs(self.response(name))
-        i = int(np.argmax(m))
-        lo = self.f_hz[max(i - 1, 0)]
-        hi = self.f_hz[min(i + 1, self.f_hz.size - 1)]
-        best_f, best_m = float(self.f_hz[i]), float(m[i])
-        if hi > lo:
-            r = minimize_scalar(lambda f: -abs(self.at(name, f)), bounds=(lo, hi),
-                                method="bounded", options={"xatol": 1e-9 * hi})
+        loc = np.flatnonzero(np.r_[True, m[1:] >= m[:-1]] & np.r_[m[:-1] >= m[1:], True])
+        loc = loc[np.argsort(-m[loc], kind="stable")][:n_candidates]
+        cand = [int(i) for i in loc]
+        poles = poly.roots_z(self.denominator)
+        fp = np.abs(np.angle(poles[np.abs(poles) > 0.9])) / (2 * np.pi * self.Ts)
+        fp = fp[(fp > f[0]) & (fp < f[-1])]
+        cand += [int(i) for i in np.searchsorted(f, fp)]
+        best_f, best_m = float(f[loc[0]]), float(m[loc[0]])
+        for i in set(cand):
+            lo, hi = f[max(i - 1, 0)], f[min(i + 1, f.size - 1)]
+            if hi <= lo:
+                continue
+            r = minimize_scalar(lambda x: -abs(self.at(name, x)), bounds=(lo, hi),
+                                method="bounded", options={"xatol": 1e-10 * hi})
             if -r.fun > best_m:
                 best_f, best_m = float(r.x), float(-r.fun)
         return float(_db(np.array(best_m))), best_f
@@ -191,7 +229,7 @@ def sensitivities(rst: RST, plant: DiscreteModel | None = None, n_freq: int = 20
     rst.model.check_timebase(p.Ts)
     f = frequency_grid(p.Ts, n_freq, f_min_hz)
     nums, P = sensitivity_polynomials(rst, p)
-    z = np.exp(2j * np.pi * f * p.Ts)
-    den = poly.evaluate(P, z)
-    vals = {n: poly.evaluate(nums[n], z) / den for n in NAMES}
-    return SensitivityResult(f_hz=f, Ts=p.Ts, numerators=nums, denominator=P, **vals)
+    base = _base_polynomials(rst, p)
+    vals = _evaluate(base, np.exp(2j * np.pi * f * p.Ts))
+    return SensitivityResult(f_hz=f, Ts=p.Ts, numerators=nums, denominator=P, base=base,
+                             **vals)

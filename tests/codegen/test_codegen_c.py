@@ -253,3 +253,15 @@ def test_comparison_detects_a_wrong_limitation_network(tmp_path):
     lines, expect = python_reference(rst, I_MAX, random_session(0, 4000, I_MAX))
     got = run(exe, lines)
     assert np.max(np.abs(np.array([g[0] for g in got]) - [e[0] for e in expect])) > 0.1
+
+
+def test_cli_require_stable(tmp_path):
+    # fs = 3 kHz, Np = 200 with the preset weights: nominal max |pole| = 1.000056 (> 1)
+    r = CliRunner()
+    out = tmp_path / "u"
+    res = r.invoke(cli, ["codegen", "--out", str(out), "--set", "gpc.Np=200",
+                         "--require-stable"])
+    assert res.exit_code == 1
+    assert "unstable" in res.output and not out.exists()
+    res = r.invoke(cli, ["codegen", "--out", str(out), "--set", "gpc.Np=200"])
+    assert res.exit_code == 0 and "warning: nominal closed loop is unstable" in res.output

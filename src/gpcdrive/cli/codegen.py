@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import sys
+
 import click
 
+from gpcdrive import __version__
 from gpcdrive.cli.common import (
+    EXIT_FAILED,
     atomic_write,
     config_options,
     echo_json,
@@ -12,7 +16,7 @@ from gpcdrive.cli.common import (
     load_config,
     prepare_out_dir,
 )
-from gpcdrive.codegen.c import check_prefix, check_real, generate_from_config
+from gpcdrive.codegen.c import check_prefix, check_real, design_info, generate_c
 from gpcdrive.errors import GpcdriveError
 
 
@@ -25,9 +29,11 @@ from gpcdrive.errors import GpcdriveError
 @click.option("--float", "real", default="double", show_default=True, metavar="double|float",
               help="Working precision of the controller state and coefficients.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
+@click.option("--require-stable", is_flag=True,
+              help="Exit 1 without writing if the nominal closed loop is unstable.")
 @handle_errors
 def codegen(config_path: str | None, preset: str | None, overrides: tuple[str, ...],
-            out_dir: str, prefix: str, real: str, as_json: bool) -> None:
+            out_dir: str, prefix: str, real: str, as_json: bool, require_stable: bool) -> None:
     """Generate C code of the configured GPC (RST increment form, limitation network).
 
     API: <prefix>_init(s, y0, u0), <prefix>_step(s, y, w) -> i_sq* (A),
@@ -36,7 +42,13 @@ def codegen(config_path: str | None, preset: str | None, overrides: tuple[str, .
     P = check_prefix(prefix)
     real = check_real(real)
     c = load_config(config_path, preset, overrides)
-    code = generate_from_config(c, prefix=P, real=real)  # everything computed before writing
+    d = c.design()  # warns (one line) when the nominal loop is unstable
+    if require_stable and not d.rst.stable:
+        click.echo(f"error: nominal closed loop is unstable (max |pole| = "
+                   f"{d.rst.max_pole_magnitude():.6f}); nothing written", err=True)
+        sys.exit(EXIT_FAILED)
+    code = generate_c(d.rst, prefix=P, real=real, i_max_A=c["control"]["i_max"],
+                      info=design_info(c, d), version=__version__)  # all before writing
     out = prepare_out_dir(out_dir)
     if out is None:  # pragma: no cover - click enforces --out
         raise GpcdriveError("--out DIR is required")

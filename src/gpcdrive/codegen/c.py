@@ -252,7 +252,7 @@ ${arrays}
 
 ${finite_fns}
 
-static ${P}_real_t ${P}_clip(${P}_real_t u, ${P}_real_t lo, ${P}_real_t hi)
+static inline ${P}_real_t ${P}_clip(${P}_real_t u, ${P}_real_t lo, ${P}_real_t hi)
 {
     if (u > hi) { return hi; }
     if (u < lo) { return lo; }
@@ -284,7 +284,7 @@ void ${P}_set_limit(${P}_state_t *s, double u_max)
     }
 }
 
-static ${P}_real_t ${P}_compute_real(${P}_state_t *s, ${P}_real_t y, ${P}_real_t w)
+static inline ${P}_real_t ${P}_compute_real(${P}_state_t *s, ${P}_real_t y, ${P}_real_t w)
 {
     if (!(${P}_finite(y) && ${P}_finite(w))) {
         s->pending = 2u;
@@ -304,7 +304,7 @@ ${compute}
     }
 }
 
-static void ${P}_update_real(${P}_state_t *s, ${P}_real_t u)
+static inline void ${P}_update_real(${P}_state_t *s, ${P}_real_t u)
 {
     const uint32_t pend = s->pending;
     s->pending = 0u;

@@ -324,9 +324,11 @@ def small_gain_margin(rst: RST, real: DiscreteModel, nominal: DiscreteModel | No
     scale = max(float(np.max(np.abs(poly.mul(real.num, nom.A)))), 1e-300)
     if np.max(np.abs(diff)) <= 1e-13 * scale:
         return SmallGainResult(math.inf, math.nan, True)
-    P_n = rst.characteristic_polynomial(nom)
-    val = np.abs(poly.evaluate(poly.mul(diff, rst.S), z)
-                 / (poly.evaluate(real.A, z) * poly.evaluate(P_n, z)))
+    # P_n = R Δ A_n + N_n S evaluated factor by factor (its expanded form loses digits at z -> 1)
+    P_n = (poly.evaluate(rst.R, z) * (1.0 - 1.0 / z) * poly.evaluate(nom.A, z)
+           + poly.evaluate(nom.num, z) * poly.evaluate(rst.S, z))
+    val = np.abs(poly.evaluate(diff, z) * poly.evaluate(rst.S, z)
+                 / (poly.evaluate(real.A, z) * P_n))
     i = int(np.argmax(val))
     r_real = poly.roots_z(real.A)
     r_real = r_real[np.abs(r_real - 1.0) > 1e-6]

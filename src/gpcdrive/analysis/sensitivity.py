@@ -31,7 +31,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from gpcdrive import poly
 from gpcdrive.design.rst import RST
@@ -167,8 +166,8 @@ class SensitivityResult:
 
         Candidates: the ``n_candidates`` largest local maxima of the grid and the frequencies
         of the closed-loop poles with ``|z| > 0.9`` (a lightly damped pole gives a peak
-        narrower than the grid spacing); each is refined by a bounded scalar search between
-        its neighbouring grid points.
+        narrower than the grid spacing); each is refined between its neighbouring grid points
+        by a vectorised zoom search.
         """
         f = self.f_hz
         m = np.abs(self.response(name))
@@ -179,15 +178,24 @@ class SensitivityResult:
         fp = np.abs(np.angle(poles[np.abs(poles) > 0.9])) / (2 * np.pi * self.Ts)
         fp = fp[(fp > f[0]) & (fp < f[-1])]
         cand += [int(i) for i in np.searchsorted(f, fp)]
+        idx = np.array(sorted(set(cand)))
+        lo = f[np.maximum(idx - 1, 0)]
+        hi = f[np.minimum(idx + 1, f.size - 1)]
         best_f, best_m = float(f[loc[0]]), float(m[loc[0]])
-        for i in set(cand):
-            lo, hi = f[max(i - 1, 0)], f[min(i + 1, f.size - 1)]
-            if hi <= lo:
-                continue
-            r = minimize_scalar(lambda x: -abs(self.at(name, x)), bounds=(lo, hi),
-                                method="bounded", options={"xatol": 1e-10 * hi})
-            if -r.fun > best_m:
-                best_f, best_m = float(r.x), float(-r.fun)
+        # vectorised zoom: 33 points per bracket, narrowed to ±1 spacing, 6 rounds
+        # (bracket shrinks by 16x per round: ~1e-7 of a grid spacing at the end)
+        u = np.linspace(0.0, 1.0, 33)
+        for _ in range(6):
+            x = lo[:, None] + (hi - lo)[:, None] * u[None, :]
+            v = np.abs(self.at(name, x))
+            k = np.argmax(v, axis=1)
+            rows = np.arange(x.shape[0])
+            j = int(np.argmax(v[rows, k]))
+            if v[j, k[j]] > best_m:
+                best_f, best_m = float(x[j, k[j]]), float(v[j, k[j]])
+            step = (hi - lo) / 32.0
+            centre = x[rows, k]
+            lo, hi = np.maximum(centre - step, f[0]), np.minimum(centre + step, f[-1])
         return float(_db(np.array(best_m))), best_f
 
     def nyquist_db(self, name: str) -> float:

@@ -9,6 +9,7 @@ from gpcdrive.cli.analyze import analyze
 from gpcdrive.cli.codegen import codegen
 from gpcdrive.cli.config_cmd import config_group
 from gpcdrive.cli.design import design
+from gpcdrive.cli.tune import tune
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -26,6 +27,7 @@ cli.add_command(design)
 cli.add_command(config_group)
 cli.add_command(codegen)
 cli.add_command(analyze)
+cli.add_command(tune)
 # further commands register here, one line each
 
 

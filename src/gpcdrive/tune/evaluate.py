@@ -29,11 +29,13 @@ from gpcdrive.analysis.metrics import run_metrics
 from gpcdrive.analysis.robustness import resonant_pole_damping
 from gpcdrive.analysis.sensitivity import sensitivities
 from gpcdrive.config import Config
+from gpcdrive.control.pi import pi_rst
 from gpcdrive.design.gpc import GPCDesign, design_gpc
+from gpcdrive.design.rst import RST
 from gpcdrive.errors import GpcdriveError, UnstableDesignWarning
 from gpcdrive.plant.discrete import DiscreteModel, discretize
 from gpcdrive.plant.two_mass import TwoMassParams
-from gpcdrive.sim.simulate import simulate
+from gpcdrive.sim.simulate import pi_gains, simulate
 from gpcdrive.tune.spec import PlantCase, SearchSpace, TuneSpec, UncertaintySet
 
 T_STEP_S = 0.01
@@ -70,6 +72,34 @@ class TuneProblem:
     simulate: bool = True
     step_rad_s: float = 10.0
     hold_s: float = 0.3
+
+    @classmethod
+    def from_config(cls, c: Config, simulate: bool = True) -> TuneProblem:
+        """The problem of a configuration's ``[tune]`` section (J_load range from
+        ``analysis.ratio_min`` .. ``analysis.ratio_max``)."""
+        t, a = c["tune"], c["analysis"]
+        unc = UncertaintySet(
+            ratio_min=a["ratio_min"], ratio_max=a["ratio_max"], ratio_points=t["ratio_points"],
+            c_T_scales=tuple(_floats(t["c_T_scales"])), d_T_scales=tuple(_floats(t["d_T_scales"])),
+            extra_dead_times=t["extra_dead_times"], backlash_deg=t["backlash_deg"])
+        spec = TuneSpec(
+            max_pole_magnitude=t["max_pole_magnitude"], zeta_min=t["zeta_min"],
+            S_un_peak_db_max=t["S_un_peak_db_max"], S_yn_peak_db_max=t["S_yn_peak_db_max"],
+            overshoot_pct_max=t["overshoot_pct_max"], settling_time_s_max=t["settling_time_s_max"],
+            peak_shaft_torque_Nm_max=t["peak_shaft_torque_Nm_max"],
+            peak_current_A_max=t["peak_current_A_max"])
+        space = SearchSpace(
+            Np_min=t["Np_min"], Np_max=t["Np_max"], Nu_max=t["Nu_max"], lam_min=t["lam_min"],
+            lam_max=t["lam_max"], delta=t["delta"], tau_min=t["tau_min"], tau_max=t["tau_max"],
+            T_order_max=t["T_order_max"])
+        return cls(c.data, unc, spec, space, n_freq=t["freq_points"], simulate=simulate,
+                   step_rad_s=t["step_rad_s"], hold_s=t["hold_s"])
+
+    def with_ratio_points(self, n: int) -> TuneProblem:
+        """The same problem on a J_load ratio grid of ``n`` points."""
+        return TuneProblem(self.config_data, self.uncertainty.replace(ratio_points=int(n)),
+                           self.spec, self.space, self.n_freq, self.simulate, self.step_rad_s,
+                           self.hold_s)
 
     @property
     def config(self) -> Config:
@@ -141,7 +171,21 @@ def design_candidate(cand: dict[str, float | int], problem: TuneProblem) -> GPCD
                           warn_unstable=False)
 
 
-def analyse_design(des: GPCDesign, problem: TuneProblem, refine_peaks: bool = False
+def pi_baseline_rst(problem: TuneProblem) -> RST:
+    """The PI baseline of ``[pi]`` (tuned for the nominal plant) in RST form, for the analysis.
+
+    Its T polynomial is set to 1: in :func:`pi_rst` T is the reference prefilter S/g, not a
+    noise model, so the paper's T-weighted forms S_un = -T·CS, S_yn = T·S would inflate the
+    PI's noise figures by |S/g| (≈ 34 dB at Nyquist); with T = 1 they are the standard -CS
+    and S. Poles and the feedback path are unchanged (they do not involve T).
+    """
+    kp, ki = pi_gains(problem.config)
+    r = pi_rst(kp, ki, problem.nominal_model)
+    return RST(R=r.R, S=r.S, T=np.array([1.0]), reference_gain=r.reference_gain,
+               model=r.model)
+
+
+def analyse_design(des: GPCDesign | RST, problem: TuneProblem, refine_peaks: bool = False
                    ) -> dict[str, Any]:
     """Closed-loop poles, resonant-pair damping and noise-sensitivity peaks over the set.
 
@@ -152,7 +196,7 @@ def analyse_design(des: GPCDesign, problem: TuneProblem, refine_peaks: bool = Fa
     (:meth:`SensitivityResult.peak`, ~10× slower; used by the verification).
     """
     cases = problem.linear_cases()
-    rst = des.rst
+    rst = des.rst if isinstance(des, GPCDesign) else des
     mags, zetas, sun, syn = [], [], [], []
     for case, model in zip(cases, problem.linear_models, strict=True):
         poles = rst.poles(model)
@@ -215,6 +259,10 @@ def simulate_design(des: GPCDesign | None, problem: TuneProblem,
     if keep_results:
         out["results"] = results
     return out
+
+
+def _floats(v: Any) -> list[float]:
+    return [float(x) for x in (v if isinstance(v, list) else [v])]
 
 
 def _num(x: Any) -> float:
@@ -304,25 +352,25 @@ def objective(fig: dict[str, Any]) -> float:
     return float(fig["settling_time_s"]) + TIE_BREAK_S_PER_DB * float(fig["S_un_peak_db"])
 
 
-def verify(cand: dict[str, float | int], problem: TuneProblem, ratio_points: int = 11,
+def verify(cand: dict[str, float | int] | None, problem: TuneProblem, ratio_points: int = 11,
            keep_results: bool = False) -> dict[str, Any]:
     """Re-verify a candidate on a denser ratio grid: analysis AND simulation of every plant.
 
     Unlike :func:`evaluate` nothing is skipped: the time simulations run even when the
-    analysis fails (the report shows them). ``ratio_points`` is the J_load ratio grid of the
-    verification (the search may use a coarser one, so this also checks between its points).
+    analysis fails (the report shows them), and the sensitivity peaks are refined between
+    grid points. ``ratio_points`` is the J_load ratio grid of the verification (the search
+    may use a coarser one, so this also checks between its points). ``cand = None`` verifies
+    the PI baseline of ``[pi]`` (its RST form for the analysis, its kernel for the runs).
 
     Returns the figures of :func:`analyse_design` and :func:`simulate_design`, ``reasons``
-    (every violated bound), ``meets_spec`` and ``design`` (the :class:`GPCDesign`, only with
-    ``keep_results``).
+    (every violated bound), ``meets_spec``, and with ``keep_results`` the simulation results
+    and ``design`` (the :class:`GPCDesign`, None for PI).
     """
-    dense = TuneProblem(problem.config_data,
-                        problem.uncertainty.replace(ratio_points=int(ratio_points)),
-                        problem.spec, problem.space, problem.n_freq, True,
-                        problem.step_rad_s, problem.hold_s)
-    des = design_candidate(cand, dense)
-    out: dict[str, Any] = {"candidate": dict(cand)}
-    out.update(analyse_design(des, dense, refine_peaks=True))
+    dense = problem.with_ratio_points(ratio_points)
+    des = None if cand is None else design_candidate(cand, dense)
+    out: dict[str, Any] = {"candidate": None if cand is None else dict(cand)}
+    out.update(analyse_design(pi_baseline_rst(dense) if des is None else des, dense,
+                              refine_peaks=True))
     out.update(simulate_design(des, dense, keep_results=keep_results))
     reasons = (dense.spec.analysis_violations(out) + dense.spec.simulation_violations(out))
     out["reasons"] = reasons
@@ -330,3 +378,11 @@ def verify(cand: dict[str, float | int], problem: TuneProblem, ratio_points: int
     if keep_results:
         out["design"] = des
     return out
+
+
+def comparison_runs(problem: TuneProblem, cands: dict[str, dict[str, float | int] | None],
+                    ratio_points: int = 11) -> dict[str, dict[str, Any]]:
+    """:func:`verify` with the simulation results kept, for several controllers on the same
+    plants (``cands``: name → candidate, or ``None`` for the PI baseline) — for the report."""
+    return {name: verify(c, problem, ratio_points, keep_results=True)
+            for name, c in cands.items()}

@@ -254,7 +254,10 @@ def rejected_regions(results: Sequence[dict[str, Any]], space: SearchSpace) -> l
     """For every parameter and bin of it: candidates, feasible ones, and rejection reasons.
 
     Each entry: ``{"param", "range": [lo, hi], "n", "n_feasible", "reasons": {reason:
-    count}, "dominant_reason"}``; a candidate with several reasons counts for each.
+    count}, "first_reasons", "dominant_reason"}``. In ``reasons`` a candidate with several
+    reasons counts for each; ``first_reasons`` counts only its first (in the order of
+    :data:`REASONS`: stability before damping before noise before the step response) and
+    ``dominant_reason`` is the most frequent first reason.
     """
     out = []
     for p, bins in _bins(space).items():
@@ -270,14 +273,18 @@ def rejected_regions(results: Sequence[dict[str, Any]], space: SearchSpace) -> l
             if not sel:
                 continue
             cnt: Counter[str] = Counter()
+            first: Counter[str] = Counter()
             for r in sel:
                 cnt.update(r["reasons"])
+                if r["reasons"]:
+                    first[r["reasons"][0]] += 1
             reasons = {k2: cnt[k2] for k2 in REASONS if cnt[k2]}
+            firsts = {k2: first[k2] for k2 in REASONS if first[k2]}
             out.append({
                 "param": p, "range": [lo, hi], "n": len(sel),
                 "n_feasible": sum(1 for r in sel if r["feasible"]),
-                "reasons": reasons,
-                "dominant_reason": max(reasons, key=reasons.__getitem__) if reasons else None,
+                "reasons": reasons, "first_reasons": firsts,
+                "dominant_reason": max(firsts, key=firsts.__getitem__) if firsts else None,
             })
     return out
 
@@ -384,7 +391,8 @@ def settings_dict(cand: dict[str, Any], problem: TuneProblem) -> dict[str, Any]:
 
 
 def _summary(v: dict[str, Any], problem: TuneProblem) -> dict[str, Any]:
-    out = {"settings": settings_dict(v["candidate"], problem)}
+    cand = v["candidate"]
+    out: dict[str, Any] = {"settings": None if cand is None else settings_dict(cand, problem)}
     out.update({k: v[k] for k in FIGURE_KEYS})
     out["verified"] = bool(v["meets_spec"])
     out["reasons"] = list(v["reasons"])
@@ -404,71 +412,88 @@ def _spread(front: list[dict[str, Any]], n: int) -> list[dict[str, Any]]:
     return [front[i] for i in idx]
 
 
-def tune(problem: TuneProblem, n_samples: int = 1024, refine_budget: int = 120,
+def _verify_all(items: Sequence[dict[str, Any] | None], problem: TuneProblem, points: int,
+                executor: Executor | None) -> list[dict[str, Any]]:
+    if executor is None:
+        return [verify(c, problem, points) for c in items]
+    futs = [executor.submit(verify, c, problem, points) for c in items]
+    return [f.result() for f in futs]
+
+
+def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
          n_starts: int = 3, seed: int = 0, executor: Executor | None = None,
          workers: int | None = None, progress: bool = False, verify_points: int = 11,
          max_pareto: int = 8, log: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Search robust GPC settings and re-verify what is returned.
 
-    Runs :func:`search`, then re-verifies (:func:`~gpcdrive.tune.evaluate.verify`: analysis
-    on a ``verify_points`` ratio grid and time simulation of every plant incl. the backlash
-    case) the best candidates in order of the objective until one passes, up to
-    ``max_pareto`` members of the Pareto set (spread along the settling time), and the paper's
-    operating point for comparison.
+    Runs :func:`search` (the paper's operating point is one of the coarse candidates), then
+    re-verifies with :func:`~gpcdrive.tune.evaluate.verify` — analysis on a ``verify_points``
+    ratio grid and time simulation of every plant incl. the backlash case — the best
+    candidates in order of the objective (the first that passes is chosen), up to
+    ``max_pareto`` members of the Pareto set (spread along the settling time), the paper's
+    operating point and the PI baseline, for comparison.
+
+    Parameters are those of :func:`search`; ``workers=None`` uses every core, ``1`` runs
+    everything in this process.
 
     Returns
     -------
     dict
         Top level: the chosen design — ``settings``, the worst-case figures of
-        :data:`FIGURE_KEYS`, ``verified``, ``per_case`` — and ``found`` (a verified design
-        meets the spec), ``pareto`` (verified members), ``pareto_size``,
-        ``rejected_regions``, ``rejection_counts``, ``paper_operating_point``,
-        ``candidates_evaluated``, ``candidates_coarse``, ``wall_time_s``,
-        ``candidates_per_s``, ``search_time_s``.
+        :data:`FIGURE_KEYS`, ``verified``, ``reasons``, ``per_case`` — and ``found`` (a
+        verified design meets the spec), ``pareto`` (verified members, same form),
+        ``pareto_size``, ``pareto_all`` (objectives of every member), ``rejected_regions``,
+        ``rejection_counts``, ``paper_operating_point``, ``pi_baseline``,
+        ``candidates_evaluated``, ``candidates_coarse``, ``candidates_feasible``,
+        ``search_time_s``, ``wall_time_s``, ``candidates_per_s``.
     """
     t0 = time.perf_counter()
-    rec = search(problem, n_samples=n_samples, refine_budget=refine_budget, n_starts=n_starts,
-                 seed=seed, executor=executor, workers=workers, progress=progress,
-                 extra=[PAPER_OPERATING_POINT], log=log)
-    ranked = sorted(rec["results"], key=score)
-    chosen = None
-    tried = 0
-    for r in ranked:
-        if not r["feasible"] or tried >= 10:
-            break
-        tried += 1
-        v = verify(r["candidate"], problem, verify_points)
-        if v["meets_spec"]:
-            chosen = v
-            break
-    found = chosen is not None
-    if chosen is None:  # nothing verified: report the least-violating candidate honestly
-        chosen = verify(ranked[0]["candidate"], problem, verify_points)
-    pareto = [_summary(verify(r["candidate"], problem, verify_points), problem)
-              for r in _spread(rec["pareto"], max_pareto)]
-    paper = _summary(verify(PAPER_OPERATING_POINT, problem, verify_points), problem)
+    own = None
+    if executor is None and (workers is None or workers > 1):
+        own = executor = ProcessPoolExecutor(max_workers=workers)
+    try:
+        rec = search(problem, n_samples=n_samples, refine_budget=refine_budget,
+                     n_starts=n_starts, seed=seed, executor=executor, progress=progress,
+                     extra=[PAPER_OPERATING_POINT], log=log)
+        ranked = sorted(rec["results"], key=score)
+        top = [r["candidate"] for r in ranked if r["feasible"]][:4]
+        members = [r["candidate"] for r in _spread(rec["pareto"], max_pareto)]
+        items: list[dict[str, Any] | None] = [*top, *members, PAPER_OPERATING_POINT, None]
+        checked = _verify_all(items, problem, verify_points, executor)
+        v_top = checked[: len(top)]
+        v_members = checked[len(top) : len(top) + len(members)]
+        v_paper, v_pi = checked[-2], checked[-1]
+        chosen = next((v for v in v_top if v["meets_spec"]), None)
+        found = chosen is not None
+        if chosen is None:  # nothing verified: report the least-violating candidate honestly
+            chosen = verify(ranked[0]["candidate"], problem, verify_points)
+    finally:
+        if own is not None:
+            own.shutdown()
+    pareto = [_summary(v, problem) for v in v_members]
     counts: Counter[str] = Counter()
     for r in rec["results"]:
         counts.update(r["reasons"])
-    wall = time.perf_counter() - t0
     out = _summary(chosen, problem)
     out.update({
         "found": found,
         "pareto": [p for p in pareto if p["verified"]],
         "pareto_size": len(rec["pareto"]),
         "pareto_rejected_on_verification": sum(1 for p in pareto if not p["verified"]),
+        "pareto_keys": list(PARETO_KEYS),
+        "pareto_all": [{**parameters_of(r), **{k: r[k] for k in PARETO_KEYS}}
+                       for r in rec["pareto"]],
         "rejected_regions": rec["rejected_regions"],
         "rejection_counts": {k: counts[k] for k in REASONS if counts[k]},
-        "paper_operating_point": paper,
+        "paper_operating_point": _summary(v_paper, problem),
+        "pi_baseline": _summary(v_pi, problem),
         "candidates_evaluated": rec["n_evaluated"],
         "candidates_coarse": rec["n_coarse"],
         "candidates_feasible": sum(1 for r in rec["results"] if r["feasible"]),
         "search_time_s": rec["wall_time_s"],
         "coarse_time_s": rec["coarse_time_s"],
-        "wall_time_s": wall,
+        "wall_time_s": time.perf_counter() - t0,
         "candidates_per_s": rec["n_evaluated"] / max(rec["wall_time_s"], 1e-9),
-        "pareto_keys": list(PARETO_KEYS),
-        "pareto_all": [{**parameters_of(r), **{k: r[k] for k in PARETO_KEYS}}
-                       for r in rec["pareto"]],
+        "verify_ratio_points": int(verify_points),
     })
     return out

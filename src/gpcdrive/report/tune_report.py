@@ -1,0 +1,254 @@
+"""Figures and the HTML page of ``gpcdrive tune --out DIR``.
+
+Compute in :mod:`gpcdrive.tune`, plot here: the Pareto set, the robustness figures over the
+J_load ratio (tuned vs the paper's operating point vs the PI baseline) and the simulations of
+every plant of the set for each controller. Every function returns a Figure (no pyplot).
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from gpcdrive.report.html import Claim, Section, Table, png_bytes, render
+
+LABELS = {"tuned": "tuned GPC", "paper": "paper operating point", "pi": "PI baseline"}
+COLORS = {"tuned": "tab:blue", "paper": "tab:red", "pi": "tab:green"}
+
+
+def _finite(x: Any) -> bool:
+    return x is not None and isinstance(x, int | float) and math.isfinite(x)
+
+
+def plot_pareto(pareto_all: Sequence[Mapping[str, Any]],
+                marks: Mapping[str, Mapping[str, Any]]) -> Figure:
+    """Pareto set: worst-case settling time vs robustness margin 1 - max|z|, colour = S_un peak.
+
+    ``marks``: name → summary with the same keys (e.g. the chosen design, the paper's point,
+    the PI baseline), drawn as labelled markers where their figures are finite.
+    """
+    fig = Figure(figsize=(7.0, 4.6))
+    ax = fig.subplots()
+    if pareto_all:
+        st = np.array([p["settling_time_s"] for p in pareto_all], float)
+        mg = 1.0 - np.array([p["max_pole_magnitude_over_set"] for p in pareto_all], float)
+        nz = np.array([p["S_un_peak_db"] for p in pareto_all], float)
+        sc = ax.scatter(st * 1e3, mg, c=nz, cmap="viridis", s=28, label="Pareto set")
+        fig.colorbar(sc, ax=ax, label="worst-case S_un peak (dB, A per rad/s)")
+    for name, m in marks.items():
+        s, p = m.get("settling_time_s"), m.get("max_pole_magnitude_over_set")
+        label = LABELS.get(name, name)
+        if _finite(s) and _finite(p):
+            ax.scatter([s * 1e3], [1.0 - p], marker="*", s=180, color=COLORS.get(name, "k"),
+                       edgecolor="k", zorder=5, label=label)
+        else:
+            ax.plot([], [], " ", label=f"{label}: settling {_fmt(s, 1e3)} ms, "
+                                       f"1-max|z| {_fmt(None if p is None else 1 - p)}")
+    ax.set_xlabel("worst-case 2 % settling time over the set (ms)")
+    ax.set_ylabel("robustness margin 1 - max |z| over the set")
+    ax.set_yscale("log")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    ax.set_title("Pareto set (all minimised: settling, max |z|, S_un peak)")
+    return fig
+
+
+def _fmt(x: Any, scale: float = 1.0) -> str:
+    return f"{x * scale:.4g}" if _finite(x) else "n/a"
+
+
+def plot_robustness(summaries: Mapping[str, Mapping[str, Any]]) -> Figure:
+    """Max pole magnitude and resonant-pair damping vs the J_load ratio, per controller."""
+    fig = Figure(figsize=(7.0, 5.0))
+    a1, a2 = fig.subplots(2, 1, sharex=True)
+    for name, s in summaries.items():
+        rows = [r for r in s["per_case"]["analysis"] if r["case"].startswith("J_load")]
+        x = [float(r["case"].split("x")[1].split(",")[0]) for r in rows]
+        c = COLORS.get(name, None)
+        a1.plot(x, [r["max_pole_magnitude"] for r in rows], "o-", color=c,
+                label=LABELS.get(name, name))
+        a2.plot(x, [r["damping"] for r in rows], "o-", color=c)
+    a1.axhline(1.0, color="k", lw=0.8)
+    a1.set_ylabel("max |z| of the closed loop")
+    a1.legend(fontsize=8)
+    a1.grid(alpha=0.3)
+    a2.axhline(0.0, color="k", lw=0.8)
+    a2.set_ylabel("damping ratio of the\nresonant pole pair")
+    a2.set_xlabel("J_load,real / J_load,nominal")
+    a2.grid(alpha=0.3)
+    a1.set_title("Robustness over the load-inertia range (controllers designed for ratio 1)")
+    return fig
+
+
+def plot_runs(runs: Mapping[str, Mapping[str, Any]]) -> Figure:
+    """Motor speed, shaft torque and i_sq* of every simulated plant, one column per controller.
+
+    ``runs``: name → :func:`gpcdrive.tune.evaluate.verify` output with ``keep_results``.
+    """
+    names = list(runs)
+    fig = Figure(figsize=(4.0 * len(names), 8.0))
+    axes = fig.subplots(3, len(names), sharex=True, squeeze=False)
+    for j, name in enumerate(names):
+        res = runs[name]["results"]
+        labels = [c["case"] for c in runs[name]["sim_cases"]]
+        n = len(res)
+        cmap = [(0.15 + 0.7 * k / max(n - 2, 1)) for k in range(n)]
+        for k, (r, lab) in enumerate(zip(res, labels, strict=True)):
+            back = lab.startswith("backlash")
+            col = "k" if back else (cmap[k], 0.3, 1 - cmap[k])
+            lw = 1.3 if back else 0.8
+            kw = {"color": col, "lw": lw, "label": lab if (back or k in (0, n - 2)) else None}
+            axes[0, j].plot(r.t, r.w_drive, **kw)
+            axes[1, j].plot(r.t, r.M_shaft, **kw)
+            axes[2, j].plot(r.t, r.i_sq_ref, **kw)
+        axes[0, j].plot(res[0].t, res[0].w_ref, "k--", lw=0.8)
+        axes[0, j].set_title(LABELS.get(name, name))
+        axes[2, j].set_xlabel("t (s)")
+        for i in range(3):
+            axes[i, j].grid(alpha=0.3)
+        axes[0, j].legend(fontsize=7, loc="lower right")
+    axes[0, 0].set_ylabel("motor speed (rad/s)")
+    axes[1, 0].set_ylabel("shaft torque (Nm)")
+    axes[2, 0].set_ylabel("i_sq* (A)")
+    return fig
+
+
+_FIG_ROWS = [
+    ("max_pole_magnitude_over_set", "max |z| over the set", ""),
+    ("min_damping_over_set", "min damping of the resonant pair", ""),
+    ("S_un_peak_db", "worst S_un peak", "dB"),
+    ("S_yn_peak_db", "worst S_yn peak", "dB"),
+    ("overshoot_pct", "worst overshoot", "%"),
+    ("settling_time_s", "worst 2 % settling time", "s"),
+    ("peak_shaft_torque_Nm", "worst peak |shaft torque|", "Nm"),
+    ("peak_current_A", "worst peak |i_sq*|", "A"),
+]
+
+
+def _settings_text(s: Mapping[str, Any] | None) -> str:
+    if s is None:
+        return "PI ([pi] section)"
+    return (f"Np={s['Np']}, Nu={s['Nu']}, lam={s['lam']:.4g}, delta={s['delta']:.4g}, "
+            f"T=(1-{s['tau']:.4g} z^-1)^{s['T_order']}")
+
+
+def comparison_table(summaries: Mapping[str, Mapping[str, Any]]) -> Table:
+    """Worst-case figures of each controller side by side."""
+    names = list(summaries)
+    rows: list[list[Any]] = [["settings"] + [_settings_text(summaries[n]["settings"])
+                                             for n in names]]
+    for key, label, unit in _FIG_ROWS:
+        rows.append([f"{label}" + (f" ({unit})" if unit else "")]
+                    + [_cell(summaries[n][key]) for n in names])
+    rows.append(["meets the spec"] + [summaries[n]["verified"] for n in names])
+    rows.append(["violated"] + [", ".join(summaries[n]["reasons"]) or "-" for n in names])
+    return Table(["", *[LABELS.get(n, n) for n in names]], rows,
+                 "Worst case over every plant of the set (analysis: linear plants; "
+                 "simulation: linear plants + the backlash case)")
+
+
+def _cell(x: Any) -> Any:
+    return x if _finite(x) else ("never settles" if x == math.inf or x is None else x)
+
+
+def case_table(runs: Mapping[str, Mapping[str, Any]]) -> Table:
+    """Per-plant simulation figures of every controller."""
+    names = list(runs)
+    cases = [c["case"] for c in runs[names[0]]["sim_cases"]]
+    rows = []
+    for i, case in enumerate(cases):
+        row: list[Any] = [case]
+        for n in names:
+            c = runs[n]["sim_cases"][i]
+            row.append(f"{_fmt(c['settling_time_s'], 1e3)} ms / {_fmt(c['overshoot_pct'])} % / "
+                       f"{_fmt(c['peak_shaft_torque_Nm'])} Nm")
+        rows.append(row)
+    return Table(["plant", *[LABELS.get(n, n) for n in names]], rows,
+                 "Settling time / overshoot / peak shaft torque (worst of the two steps)")
+
+
+def regions_table(regions: Sequence[Mapping[str, Any]]) -> Table:
+    """Why each region of the search space was rejected."""
+    rows = []
+    for r in regions:
+        lo, hi = r["range"]
+        rng = f"{lo:.4g}" if lo == hi else f"{lo:.4g} .. {hi:.4g}"
+        reasons = ", ".join(f"{k} {v}" for k, v in r["first_reasons"].items())
+        rows.append([r["param"], rng, r["n"], r["n_feasible"], r["dominant_reason"] or "-",
+                     reasons])
+    return Table(["parameter", "range", "candidates", "feasible", "dominant reason",
+                  "first reason counts"], rows,
+                 "Rejected regions (each candidate counted once, by its first violated bound)")
+
+
+def _nu_claim(summary: Mapping[str, Any]) -> Claim:
+    nu = {int(r["range"][0]): r for r in summary["rejected_regions"] if r["param"] == "Nu"}
+    one = nu.get(1)
+    more = [r for k, r in nu.items() if k > 1]
+    n1 = (one["n_feasible"], one["n"]) if one else (0, 0)
+    nm = (sum(r["n_feasible"] for r in more), sum(r["n"] for r in more))
+    frac1 = n1[0] / n1[1] if n1[1] else 0.0
+    fracm = nm[0] / nm[1] if nm[1] else 0.0
+    verdict = "not reproduced" if fracm > 2 * frac1 else "reproduced"
+    return Claim("Sec. II-B, eq. (14)",
+                 "A control horizon Nu > 1 increases the effort while improving the speed "
+                 "control performance only marginally.", verdict,
+                 f"share of searched candidates meeting the robust spec: Nu = 1: "
+                 f"{n1[0]}/{n1[1]}, Nu > 1: {nm[0]}/{nm[1]}; chosen: "
+                 f"{_settings_text(summary['settings'])}",
+                 "robust spec over the whole J_load set, not the paper's nominal plant")
+
+
+def render_report(summary: Mapping[str, Any], runs: Mapping[str, Mapping[str, Any]],
+                  config_toml: str, meta: Mapping[str, str]) -> str:
+    """The HTML page: comparison of the tuned design, the paper's point and PI on one set."""
+    summaries = {"tuned": summary, "paper": summary["paper_operating_point"],
+                 "pi": summary["pi_baseline"]}
+    paper = summaries["paper"]
+    per = paper["per_case"]["analysis"]
+    unstable = [r["case"] for r in per if r["max_pole_magnitude"] >= 1.0]
+    claims = [
+        Claim("Sec. IV-A, Fig. 6",
+              "With T = (1-0.97 z^-1)^2 the GPC stays stable with adequate distance to the "
+              "stability limit for 0.5 <= J_load,real/J_load,nominal <= 1.5.",
+              "not reproduced" if unstable else "reproduced",
+              f"max |z| over the set {paper['max_pole_magnitude_over_set']:.6f}; "
+              f"unstable at {', '.join(unstable) if unstable else 'no ratio'}; "
+              f"min damping of the resonant pair {paper['min_damping_over_set']:.4f}",
+              "SI weights (lam in A^-2, delta in (rad/s)^-2), k_T = 1.71 Nm/A assumed, "
+              "c_T = 1700 Nm/rad, d = 1"),
+        _nu_claim(summary),
+    ]
+    intro = html.escape(
+        f"{summary['candidates_evaluated']} candidates evaluated "
+        f"({summary['candidates_coarse']} coarse Sobol + refinement) in "
+        f"{summary['search_time_s']:.1f} s; {summary['candidates_feasible']} met the spec in "
+        f"the search; the chosen design and {len(summary['pareto'])} Pareto members were "
+        f"re-verified on {summary['verify_ratio_points']} J_load ratios plus the backlash "
+        f"case. Found a design meeting the spec: {'yes' if summary['found'] else 'NO'}.")
+    sections = [
+        Section("Tuned design vs the paper's operating point vs PI",
+                "All three controllers are designed / tuned for the nominal plant and run on "
+                "the same plants, limits and reference steps.",
+                {"robustness over the load-inertia range": png_bytes(plot_robustness(summaries)),
+                 "simulations of every plant of the set": png_bytes(plot_runs(runs))},
+                [comparison_table(summaries), case_table(runs)]),
+        Section("Pareto set",
+                f"{summary['pareto_size']} non-dominated feasible candidates over "
+                f"{', '.join(summary['pareto_keys'])} (all minimised).",
+                {"Pareto set": png_bytes(plot_pareto(summary["pareto_all"], summaries))},
+                [Table(["settings", "max |z|", "min damping", "settling (s)",
+                        "S_un peak (dB)", "verified"],
+                       [[_settings_text(p["settings"]), p["max_pole_magnitude_over_set"],
+                         p["min_damping_over_set"], p["settling_time_s"], p["S_un_peak_db"],
+                         p["verified"]] for p in summary["pareto"]],
+                       "Re-verified Pareto members")]),
+        Section("Why the rest was rejected", "", {}, [regions_table(summary["rejected_regions"])]),
+    ]
+    return render("gpcdrive tune: robust GPC over the load-inertia range", intro, claims,
+                  sections, config_toml, dict(meta))

@@ -6,9 +6,11 @@ import click
 
 from gpcdrive import __version__
 from gpcdrive.cli.analyze import analyze
+from gpcdrive.cli.bench import bench
 from gpcdrive.cli.codegen import codegen
 from gpcdrive.cli.config_cmd import config_group
 from gpcdrive.cli.design import design
+from gpcdrive.cli.reproduce import reproduce_cmd
 from gpcdrive.cli.tune import tune
 
 
@@ -27,6 +29,8 @@ cli.add_command(design)
 cli.add_command(config_group)
 cli.add_command(codegen)
 cli.add_command(analyze)
+cli.add_command(reproduce_cmd)
+cli.add_command(bench)
 cli.add_command(tune)
 # further commands register here, one line each
 

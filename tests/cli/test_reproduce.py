@@ -1,0 +1,98 @@
+"""`gpcdrive reproduce` and `gpcdrive bench`: complete outputs, no partial report on failure."""
+
+import json
+import os
+import stat
+
+import pytest
+from click.testing import CliRunner
+
+from gpcdrive.cli.main import cli
+from gpcdrive.report import reproduce as rp
+
+EXPECTED_PNGS = {"fig4_sensitivities.png", "fig6a_pole_map.png", "fig6bc_critical_poles.png",
+                 "fig7_backlash.png", "fig8_delta_Np600.png", "fig9_delta_Np200.png",
+                 "gpc_vs_pi.png"}
+
+
+@pytest.fixture(scope="module")
+def reproduced(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rep")
+    r = CliRunner().invoke(cli, ["reproduce", "--out", str(out), "--quiet"])
+    assert r.exit_code == 0, r.output
+    return out
+
+
+def test_all_outputs_written(reproduced):
+    names = {p.name for p in reproduced.iterdir()}
+    assert EXPECTED_PNGS | {"report.html", "summary.json"} <= names
+    assert not [n for n in names if n.startswith(".gpcdrive")]  # temporary dir cleaned up
+    for png in EXPECTED_PNGS:
+        assert (reproduced / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_report_is_self_contained(reproduced):
+    html = (reproduced / "report.html").read_text()
+    assert html.count("data:image/png;base64,") >= len(EXPECTED_PNGS)
+    assert "src='http" not in html and 'src="http' not in html
+    assert "Configuration used" in html and "gpcdrive: " in html
+
+
+def test_summary_numbers_are_consistent(reproduced):
+    s = json.loads((reproduced / "summary.json").read_text())
+    assert s["plant"]["resonance_hz"] == pytest.approx(40.3, abs=0.05)  # paper Sec. V
+    rob = s["fig6"]
+    assert len(rob["ratios"]) == len(rob["max_pole_magnitude"]) == len(rob["stable"])
+    # stable flags agree with the magnitudes they come from
+    assert rob["stable"] == [m < 1 for m in rob["max_pole_magnitude"]]
+    # the bisection boundary is consistent with the grid: every grid ratio inside it is stable
+    lo, hi = rob["min_stable_ratio"], rob["max_stable_ratio"]
+    for r, st in zip(rob["ratios"], rob["stable"], strict=True):
+        if lo < r < hi:
+            assert st
+    verdicts = {c["verdict"] for c in s["claims"]}
+    assert verdicts <= {"reproduced", "partly reproduced", "not reproduced"}
+    assert len(s["claims"]) >= 10
+    rows = s["table2"]["rows"]
+    assert [r["Np"] for r in rows] == [150, 200, 600, 1000]
+
+
+def test_failed_run_leaves_no_partial_report(tmp_path, monkeypatch):
+    def boom(c):
+        raise ValueError("sim.t_end = -1 is invalid: allowed a number > 0 (s)")
+
+    monkeypatch.setattr(rp, "STAGES", [*rp.STAGES[:2], ("boom", boom)])
+    out = tmp_path / "rep"
+    r = CliRunner().invoke(cli, ["reproduce", "--out", str(out), "--quiet"])
+    assert r.exit_code == 2 and r.stderr.startswith("error: ")
+    assert not any(out.iterdir())
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root can write to read-only directories")
+def test_unwritable_out_dir_nonroot(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(stat.S_IRUSR | stat.S_IXUSR)
+    r = CliRunner().invoke(cli, ["reproduce", "--out", str(ro / "x"), "--quiet"])
+    assert r.exit_code == 2 and "--out" in r.stderr
+
+
+def test_out_is_a_file(tmp_path):
+    # works as root too: a regular file cannot be used as the output directory
+    f = tmp_path / "file"
+    f.write_text("x")
+    r = CliRunner().invoke(cli, ["reproduce", "--out", str(f), "--quiet"])
+    assert r.exit_code == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--out" in lines[0]
+
+
+def test_bench_json():
+    r = CliRunner().invoke(cli, ["bench", "--json", "--np", "50,100", "--steps", "200",
+                                 "--quiet"])
+    assert r.exit_code == 0, r.output
+    rows = json.loads(r.stdout)["rows"]
+    assert [x["Np"] for x in rows] == [50, 100]
+    assert all(x["t_rst_us"] > 0 and x["t_time_domain_us"] > 0 for x in rows)
+    r = CliRunner().invoke(cli, ["bench", "--np", "0,x"])
+    assert r.exit_code == 2

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import re
 import subprocess
-import sys
 import warnings
 from pathlib import Path
 
@@ -20,8 +19,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _codegen_harness import (  # noqa: E402
+from gpcdrive import config
+from gpcdrive.cli.main import cli
+from gpcdrive.codegen import generate_c, generate_from_config
+from gpcdrive.codegen.verify import (
     CC,
     CFLAGS,
     build,
@@ -32,11 +33,7 @@ from _codegen_harness import (  # noqa: E402
     random_session,
     run,
 )
-
-from gpcdrive import config  # noqa: E402
-from gpcdrive.cli.main import cli  # noqa: E402
-from gpcdrive.codegen import generate_c, generate_from_config  # noqa: E402
-from gpcdrive.errors import ParameterError  # noqa: E402
+from gpcdrive.errors import ParameterError
 
 needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler `cc` on PATH: C tests skipped")
 

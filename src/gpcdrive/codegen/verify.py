@@ -1,4 +1,8 @@
-"""Shared helpers of the codegen tests: a C harness around the generated controller.
+"""Verification of generated C code against the Python runtime, with the system C compiler.
+
+Used by the tests and the benchmark, and usable on your own toolchain (``CC`` / ``build(...,
+cc=...)``): compile the generated controller with a small harness, drive both it and
+:class:`~gpcdrive.control.rst.RSTController` with the same sequences, compare.
 
 The harness reads commands on stdin, one per line, and prints one line per output::
 
@@ -23,8 +27,12 @@ from pathlib import Path
 
 import numpy as np
 
-from gpcdrive.codegen import CCode
+from gpcdrive import poly
+from gpcdrive.codegen.c import CCode
+from gpcdrive.control import kernels as k
 from gpcdrive.control.rst import RSTController
+from gpcdrive.design.rst import RST
+from gpcdrive.plant.discrete import DiscreteModel
 
 CC = shutil.which("cc")
 CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
@@ -86,14 +94,22 @@ int main(void)
 """
 
 
-def build(code: CCode, directory: Path, extra_flags: tuple[str, ...] = ()) -> Path:
-    """Write the generated files and the harness into ``directory``; compile; return the exe."""
+def build(code: CCode, directory: Path, extra_flags: tuple[str, ...] = (),
+          cc: str | None = None) -> Path:
+    """Write the generated files and the harness into ``directory``; compile; return the exe.
+
+    ``cc`` defaults to ``cc`` on PATH; raises ``FileNotFoundError`` when there is none and
+    ``subprocess.CalledProcessError`` (with the compiler's output) when compilation fails.
+    """
+    cc = cc or CC
+    if cc is None:
+        raise FileNotFoundError("no C compiler: `cc` is not on PATH")
     directory.mkdir(parents=True, exist_ok=True)
     for name, text in code.files().items():
         (directory / name).write_text(text)
     (directory / "harness.c").write_text(HARNESS.replace("@P@", code.prefix))
     exe = directory / "harness"
-    cmd = [CC, *CFLAGS, *extra_flags, "-o", str(exe), str(directory / "harness.c"),
+    cmd = [cc, *CFLAGS, *extra_flags, "-o", str(exe), str(directory / "harness.c"),
            str(directory / code.source_name)]
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     return exe
@@ -148,7 +164,8 @@ def random_session(seed: int, n: int, i_max: float, y0: float = 40.0) -> list[tu
     return cmds
 
 
-def python_reference(rst, i_max: float, cmds: list[tuple]) -> tuple[list[str], list[list[float]]]:
+def python_reference(rst: RST, i_max: float,
+                     cmds: list[tuple]) -> tuple[list[str], list[list[float]]]:
     """Run ``cmds`` through the Python :class:`RSTController`; returns the harness commands
     and the expected output lines."""
     ctl = RSTController(rst, u_max=i_max)
@@ -178,7 +195,7 @@ def python_reference(rst, i_max: float, cmds: list[tuple]) -> tuple[list[str], l
     return lines, expect
 
 
-def plant_commands(model, y0: float, w: np.ndarray, noise: np.ndarray,
+def plant_commands(model: DiscreteModel, y0: float, w: np.ndarray, noise: np.ndarray,
                    dist: np.ndarray) -> list[str]:
     """The harness's closed-loop command for plant ``model`` (DiscreteModel)."""
     A, num = model.A, model.num
@@ -188,8 +205,8 @@ def plant_commands(model, y0: float, w: np.ndarray, noise: np.ndarray,
                                                                          strict=True)]
 
 
-def python_closed_loop(rst, i_max: float, model, y0: float, w: np.ndarray, noise: np.ndarray,
-                       dist: np.ndarray) -> np.ndarray:
+def python_closed_loop(rst: RST, i_max: float, model: DiscreteModel, y0: float,
+                       w: np.ndarray, noise: np.ndarray, dist: np.ndarray) -> np.ndarray:
     """The harness's closed loop in Python (same operation order), with RSTController."""
     A, num = [float(a) for a in model.A], [float(b) for b in model.num]
     nA, nN = len(A), len(num)
@@ -213,7 +230,7 @@ def python_closed_loop(rst, i_max: float, model, y0: float, w: np.ndarray, noise
 U32 = 2.0**-24  # unit roundoff of IEEE-754 binary32
 
 
-def float_error_bound(rst, i_max: float, model, y0: float, w: np.ndarray,
+def float_error_bound(rst: RST, i_max: float, model: DiscreteModel, y0: float, w: np.ndarray,
                       noise: np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, float]:
     """Reference closed loop (Python, double) and a first-order bound of the float controller's
     deviation from it, valid while the limit is inactive.
@@ -226,9 +243,6 @@ def float_error_bound(rst, i_max: float, model, y0: float, w: np.ndarray,
     ``e_u = A (δ - S n_y + g T n_w) / P`` (P the closed-loop polynomial), hence
     ``|e_u(t)| ≤ ||A/P||₁ max δ + ||S A/P||₁ max n_y + ||gT A/P||₁ max n_w``.
     """
-    from gpcdrive import poly
-    from gpcdrive.control import kernels as k
-
     dev = rst.deviation_form()
     St, gTt, T, G = (np.asarray(dev[n], float) for n in ("St", "gTt", "T", "Gamma"))
     nt, nG, nS = T.size - 1, G.size, St.size

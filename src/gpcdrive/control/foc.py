@@ -4,7 +4,7 @@ One control period (sampling instant t_k), in this order::
 
     foc_measure   i_αβ, ω_m → Park transform with the estimated flux angle θ̂ → i_sd, i_sq;
                   estimated flux-frame speed ω̂_s = p ω_m + R̂_r k̂_r i_sq / |ψ̂|
-    foc_flux      PI flux controller  Ψ* - |ψ̂| → i_sd* ∈ [0, i_S,max], and the q-limit
+    foc_flux      I-P flux controller  Ψ*, |ψ̂| → i_sd* ∈ [0, i_S,max], and the q-limit
                   i_sq,lim = min(i_q,max, sqrt(i_S,max² - i_sd*²))   (total current limit)
     (speed loop)  the GPC computes i_sq* with ±i_sq,lim as its limitation network
     foc_current   PI d/q current controllers + decoupling → u_dq*, limited to the circle
@@ -24,8 +24,14 @@ closed current loop is ``H(z) = g / (z² - z + g)`` with ``g = β K_p``; ``g`` i
 |H| = 1/√2 at the designed bandwidth (:func:`current_loop_gain`). Up to g = 1/4 (219 Hz at
 3 kHz) both poles are real: no overshoot, so the stator current stays within its reference's
 magnitude; the default 200 Hz gives g = 0.237. (A continuous IMC tuning K_p = α L̂_σ with the
-same delay overshoots by 14 % at α = 2π·200 Hz.) Flux PI (IMC): ``K_p = α_ψ τ̂_r / L̂_m``,
-``K_i = α_ψ / L̂_m``.
+same delay overshoots by 14 % at α = 2π·200 Hz.)
+
+Flux controller: I-P form (proportional part on the estimated flux only, so the reference
+response has no zero), ``i_sd* = x_i - K_p |ψ̂|``, ``x_i ← x_i + T_s K_i (Ψ* - |ψ̂|)``, with
+both closed-loop poles of ``ψ = L_m/(1 + s τ_r) i_sd`` at ``-α_ψ``:
+``K_p = (2 α_ψ τ̂_r - 1)/L̂_m``, ``K_i = α_ψ² τ̂_r / L̂_m``; the reference response is
+``α_ψ²/(s + α_ψ)²``. (A pole-cancelling PI would leave the slow rotor pole τ_r in every
+response that starts from a saturated or mismatched state, e.g. magnetisation.)
 PI integrators are forward-Euler, ``x_i ← x_i + T_s K_i e + (u_realised - u_requested)`` (the
 realised-output anti-windup; the same "update with the limited value" rule as eq. 11).
 """
@@ -62,7 +68,7 @@ class FOCSettings:
         Designed -3 dB bandwidth of the closed PI current loops (Hz), see
         :func:`current_loop_gain`.
     flux_bandwidth_hz : float
-        Designed bandwidth α_ψ / 2π of the PI flux loop (Hz).
+        Double closed-loop pole α_ψ / 2π of the I-P flux loop (Hz).
     psi_ref : float
         Rotor-flux reference Ψ_R* (Vs).
     i_s_max : float
@@ -159,8 +165,8 @@ def pack_foc(est: InductionMachineParams, s: FOCSettings, Ts: float) -> np.ndarr
     fp[FP_A_EST] = math.exp(-Ts / est.tau_r)
     fp[FP_KP_I] = kp_i
     fp[FP_KI_I] = kp_i * (1.0 - a_i) / Ts
-    fp[FP_KP_PSI] = a_p * est.tau_r / est.L_m
-    fp[FP_KI_PSI] = a_p / est.L_m
+    fp[FP_KP_PSI] = max(0.0, (2.0 * a_p * est.tau_r - 1.0) / est.L_m)
+    fp[FP_KI_PSI] = a_p * a_p * est.tau_r / est.L_m
     fp[FP_PSI_REF] = s.psi_ref
     fp[FP_IS_MAX] = s.i_s_max
     fp[FP_IQ_MAX] = s.i_s_max if s.i_q_max is None else min(s.i_q_max, s.i_s_max)
@@ -198,10 +204,10 @@ def foc_measure(fp, st, i_a, i_b, w_m):
 
 @njit(cache=True)
 def foc_flux(fp, st):
-    """PI flux controller → i_sd* (A); returns the q-current limit i_sq,lim (A)."""
+    """I-P flux controller → i_sd* (A); returns the q-current limit i_sq,lim (A)."""
     i_max = fp[FP_IS_MAX]
     e = fp[FP_PSI_REF] - st[FS_PSI]
-    req = fp[FP_KP_PSI] * e + st[FS_UI_PSI]
+    req = st[FS_UI_PSI] - fp[FP_KP_PSI] * st[FS_PSI]
     lim = req
     if lim > i_max:
         lim = i_max
@@ -306,9 +312,8 @@ def foc_init_steady(fp: np.ndarray, st: np.ndarray, xe: np.ndarray, w_m: float,
     st[FS_PSI_A], st[FS_PSI_B] = psi_hat
     foc_measure(fp, st, float(xe[0]), float(xe[1]), float(w_m))
     ff_d, ff_q = foc_feedforward(fp, st)
-    # flux loop: output i_sd(true) at the current flux error
-    e_psi = fp[FP_PSI_REF] - st[FS_PSI]
-    st[FS_UI_PSI] = st[FS_I_D] - fp[FP_KP_PSI] * e_psi
+    # flux loop: output i_sd (of xe) at the estimated flux
+    st[FS_UI_PSI] = st[FS_I_D] + fp[FP_KP_PSI] * st[FS_PSI]
     st[FS_ID_REF] = st[FS_I_D]
     st[FS_IQ_REF] = st[FS_I_Q]
     st[FS_UI_D] = u_dq[0] - ff_d

@@ -186,7 +186,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "current_bandwidth_hz": pos(200.0, "designed -3 dB bandwidth of the closed PI current "
                                     "loops (discrete design, no overshoot up to 0.073 fs)",
                                     "Hz"),
-        "flux_bandwidth_hz": pos(5.0, "designed bandwidth of the PI flux loop", "Hz"),
+        "flux_bandwidth_hz": pos(5.0, "double closed-loop pole -2 pi f of the I-P flux loop",
+                                 "Hz"),
         "pwm_delay": _int(1, "PWM update / sampling delay of the inverter", 0, 4, "periods"),
         "delay_compensation": Field("bool", True, "advance the inverse-Park angle by "
                                     "(pwm_delay + 1/2) w_s Ts"),

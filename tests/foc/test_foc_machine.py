@@ -18,9 +18,9 @@ from gpcdrive.plant.induction import (
     im_torque,
     steady_state_elec,
 )
+from gpcdrive.plant.two_mass import TwoMassParams
 from gpcdrive.sim import foc_kernel as fk
 from gpcdrive.sim.mechanics import pack_mechanics
-from gpcdrive.plant.two_mass import TwoMassParams
 
 M = InductionMachineParams.kiel_5p5kw()
 

@@ -29,7 +29,14 @@ from gpcdrive.analysis.robustness import (
     stability_boundary,
 )
 from gpcdrive.analysis.sensitivity import SensitivityResult, sensitivities
-from gpcdrive.analysis.tuning import SWEEP_KEYS, TuningTable, n_p_min, swept_config, tuning_sweep
+from gpcdrive.analysis.tuning import (
+    SWEEP_KEYS,
+    TuningTable,
+    n_p_min,
+    swept_config,
+    tuning_responses,
+    tuning_sweep,
+)
 from gpcdrive.cli.common import (
     EXIT_FAILED,
     atomic_write,
@@ -137,8 +144,10 @@ def _csv(header: list[str], rows: list[list[Any]]) -> str:
 
 
 def write_outputs(out: Path, c: Config, d: GPCDesign, sens: SensitivityResult,
-                  rob: RobustnessResult, tables: list[TuningTable]) -> list[Path]:
-    """PNG figures and CSV tables into ``out`` (each file written atomically)."""
+                  rob: RobustnessResult, tables: list[TuningTable],
+                  responses: bool = False) -> list[Path]:
+    """PNG figures and CSV tables into ``out`` (each file written atomically); with
+    ``responses`` also the simulated step responses of each tuning sweep (Figs. 8-9)."""
     files: dict[str, bytes | str] = {}
     cols, data = sens.table()
     files["sensitivity.csv"] = _csv(cols, data.tolist())
@@ -167,6 +176,10 @@ def write_outputs(out: Path, c: Config, d: GPCDesign, sens: SensitivityResult,
     for t in tables:
         files[f"tuning_{t.param}.csv"] = t.to_csv()
         files[f"tuning_{t.param}.png"] = ap.figure_png(ap.plot_tuning_table(t))
+        if responses:  # Figs. 8-9: the step responses of the sweep overlaid
+            runs = tuning_responses(c, t.param, t.values)
+            files[f"tuning_{t.param}_responses.png"] = ap.figure_png(ap.plot_step_responses(
+                {f"{t.param} = {v:g}": r for v, r in runs.items()}))
     paths = []
     for name, data_ in files.items():
         atomic_write(out / name, data_)
@@ -211,7 +224,8 @@ def _text(s: dict[str, Any]) -> str:
               help="Tuning sweep of delta, lam, Np, Nu, tau or n (repeatable), "
                    "e.g. --tune delta=0.4,1,5.")
 @click.option("--simulate", is_flag=True,
-              help="Add step metrics from a closed-loop simulation to the tuning sweeps.")
+              help="Add step metrics from a closed-loop simulation to the tuning sweeps "
+                   "(and, with --out, their step responses overlaid).")
 @click.option("--require-robust", is_flag=True,
               help="Exit 1 unless every J_load ratio of the grid is stable.")
 @handle_errors
@@ -231,7 +245,7 @@ def analyze(config_path: str | None, preset: str | None, overrides: tuple[str, .
     tables = [tuning_sweep(c, p, v, simulate=simulate) for p, v in sweeps]
     s = analyze_summary(c, d, sens, rob, tables)
     if out is not None:
-        paths = write_outputs(out, c, d, sens, rob, tables)
+        paths = write_outputs(out, c, d, sens, rob, tables, responses=simulate)
         if not quiet and not as_json:
             click.echo(f"wrote {len(paths)} files to {out}", err=True)
     if as_json:

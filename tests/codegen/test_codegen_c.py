@@ -20,7 +20,7 @@ import pytest
 from click.testing import CliRunner
 
 from gpcdrive import config
-from gpcdrive.cli.main import cli
+from gpcdrive.cli.codegen import codegen
 from gpcdrive.codegen import generate_c, generate_from_config
 from gpcdrive.codegen.verify import (
     CC,
@@ -220,7 +220,7 @@ def test_bad_arguments_raise_parameter_error():
 def test_cli_writes_files_or_nothing(tmp_path):
     r = CliRunner()
     out = tmp_path / "c"
-    res = r.invoke(cli, ["codegen", "--out", str(out), "--set", "gpc.Np=150", "--prefix", "spd",
+    res = r.invoke(codegen, ["--out", str(out), "--set", "gpc.Np=150", "--prefix", "spd",
                          "--float", "float", "--json"])
     assert res.exit_code == 0, res.output
     assert sorted(p.name for p in out.iterdir()) == ["spd.c", "spd.h"]
@@ -228,7 +228,7 @@ def test_cli_writes_files_or_nothing(tmp_path):
     for args in (["--prefix", "1x"], ["--float", "half"], ["--set", "gpc.Np=0"],
                  ["--set", "gpc.tau=1.5"]):
         bad = tmp_path / ("bad" + str(abs(hash(tuple(args)))))
-        res = r.invoke(cli, ["codegen", "--out", str(bad), *args])
+        res = r.invoke(codegen, ["--out", str(bad), *args])
         assert res.exit_code == 2
         lines = res.output.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("error: ")
@@ -256,9 +256,9 @@ def test_cli_require_stable(tmp_path):
     # fs = 3 kHz, Np = 200 with the preset weights: nominal max |pole| = 1.000056 (> 1)
     r = CliRunner()
     out = tmp_path / "u"
-    res = r.invoke(cli, ["codegen", "--out", str(out), "--set", "gpc.Np=200",
+    res = r.invoke(codegen, ["--out", str(out), "--set", "gpc.Np=200",
                          "--require-stable"])
     assert res.exit_code == 1
     assert "unstable" in res.output and not out.exists()
-    res = r.invoke(cli, ["codegen", "--out", str(out), "--set", "gpc.Np=200"])
+    res = r.invoke(codegen, ["--out", str(out), "--set", "gpc.Np=200"])
     assert res.exit_code == 0 and "warning: nominal closed loop is unstable" in res.output

@@ -45,6 +45,15 @@ def _check_param(param: str) -> str:
     return param
 
 
+def varied_plant(plant: TwoMassParams, param: str, value: float) -> TwoMassParams:
+    """``plant`` with ``param`` multiplied by the ratio ``value`` (unchanged for the dead time,
+    which is not a parameter of the continuous plant)."""
+    if _check_param(param) == "dead_time":
+        return plant
+    r = check_positive("ratio", value)
+    return plant.replace(**{param: getattr(plant, param) * r})
+
+
 def varied_model(design: GPCDesign | RST, plant: TwoMassParams, param: str,
                  value: float) -> DiscreteModel:
     """The real plant's discrete model: ``param`` of ``plant`` times ``value`` (a ratio), or the
@@ -53,8 +62,7 @@ def varied_model(design: GPCDesign | RST, plant: TwoMassParams, param: str,
     m = _rst_of(design).model
     if _check_param(param) == "dead_time":
         return discretize(plant, m.Ts, check_dead_time(value, "dead_time"))
-    r = check_positive("ratio", value)
-    return discretize(plant.replace(**{param: getattr(plant, param) * r}), m.Ts, m.d)
+    return discretize(varied_plant(plant, param, value), m.Ts, m.d)
 
 
 # ---- damping of the resonant pair --------------------------------------------------------------
@@ -79,9 +87,10 @@ def resonant_pole_damping(poles: np.ndarray, Ts: float, f_hint_hz: float | None 
 
     Each pole with ``Im z > im_tol`` is mapped to ``s = ln(z)/Ts``; the resonant pair is the one
     with the highest damped frequency ``Im s`` (default) or, with ``f_hint_hz`` (e.g. the plant
-    resonance), the one whose damped frequency is nearest to it. Without any complex pole the
-    loop has no oscillatory mode: returns ``zeta = 1.0`` (critically/over-damped), frequencies 0
-    and ``z = nan``.
+    resonance ``TwoMassParams.resonance_hz``; recommended, since a well-damped fast pair could
+    otherwise be taken for it), the one whose damped frequency is nearest to it. Without any
+    complex pole the loop has no oscillatory mode: returns ``zeta = 1.0`` (critically or
+    over-damped), frequencies 0 and ``z = nan``.
     """
     Ts = check_positive("Ts", Ts)
     p = np.asarray(poles, dtype=complex).ravel()
@@ -143,7 +152,8 @@ class RobustnessResult:
         Columns of ``poles`` holding the critical pole pairs (upper half-plane members), largest
         magnitude over the sweep first (the paper's z∞,2 and z∞,1 of Fig. 6).
     resonant_damping : ndarray
-        Damping ratio of the resonant pair (highest damped frequency) per value.
+        Damping ratio of the resonant pair (the complex pair nearest to the varied plant's
+        resonance frequency) per value.
     small_gain_margin : ndarray
         ``1 / max_ω |Δ_m T_comp|`` per value (inf for the nominal plant); > 1 guarantees
         stability by the small-gain theorem (sufficient, not necessary).
@@ -201,7 +211,8 @@ def parameter_sweep(design: GPCDesign | RST, plant: TwoMassParams, param: str,
     pole_sets = [rst.poles(m) for m in models]
     poles = _track(pole_sets)
     mags = np.array([np.max(np.abs(p)) for p in pole_sets])
-    zeta = np.array([resonant_pole_damping(p, rst.Ts).zeta for p in pole_sets])
+    zeta = np.array([resonant_pole_damping(p, rst.Ts, varied_plant(plant, param, v).resonance_hz
+                                           ).zeta for p, v in zip(pole_sets, vals, strict=True)])
     nominal = discretize(plant, rst.Ts, rst.model.d)
     margins = np.array([small_gain_margin(rst, m, nominal, n_freq).margin for m in models])
     return RobustnessResult(

@@ -31,16 +31,17 @@ from gpcdrive.cli.common import (
 from gpcdrive.errors import ConfigError
 from gpcdrive.report import tune_report as tr
 from gpcdrive.tune.evaluate import TuneProblem, comparison_runs
+from gpcdrive.tune.search import PARETO_KEYS
 from gpcdrive.tune.search import tune as run_tune
-from gpcdrive.tune.spec import PAPER_OPERATING_POINT
+from gpcdrive.tune.spec import PAPER_OPERATING_POINT, PARAMETERS
 
 
 def _candidates_csv(pareto_all: list[dict[str, Any]]) -> str:
+    """Parameters and objectives of every Pareto member (header only if there is none)."""
     buf = io.StringIO()
-    if pareto_all:
-        w = csv.DictWriter(buf, fieldnames=list(pareto_all[0]))
-        w.writeheader()
-        w.writerows(pareto_all)
+    w = csv.DictWriter(buf, fieldnames=[*PARAMETERS, *PARETO_KEYS], extrasaction="ignore")
+    w.writeheader()
+    w.writerows(pareto_all)
     return buf.getvalue()
 
 
@@ -107,9 +108,9 @@ def _write_outputs(out: Any, s: dict[str, Any], problem: TuneProblem, c: Any) ->
                                      "pi": None}, s["verify_ratio_points"])
     summaries = {"tuned": s, "paper": s["paper_operating_point"], "pi": s["pi_baseline"]}
     files = {
-        "pareto.png": tr.png_bytes(tr.plot_pareto(s["pareto_all"], summaries)),
-        "robustness.png": tr.png_bytes(tr.plot_robustness(summaries)),
-        "responses.png": tr.png_bytes(tr.plot_runs(runs)),
+        "pareto.png": tr.figure_png(tr.plot_pareto(s["pareto_all"], summaries)),
+        "robustness.png": tr.figure_png(tr.plot_robustness(summaries)),
+        "responses.png": tr.figure_png(tr.plot_runs(runs)),
         "pareto.csv": _candidates_csv(s["pareto_all"]),
         "report.html": tr.render_report(
             s, runs, c.to_toml(),

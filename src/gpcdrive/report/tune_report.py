@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from gpcdrive.report.html import Claim, Section, Table, png_bytes, render
+from gpcdrive.report.analysis_plots import figure_png
+from gpcdrive.report.html import Claim, Section, Table, render
 
 LABELS = {"tuned": "tuned GPC", "paper": "paper operating point", "pi": "PI baseline"}
 COLORS = {"tuned": "tab:blue", "paper": "tab:red", "pi": "tab:green"}
@@ -235,13 +236,13 @@ def render_report(summary: Mapping[str, Any], runs: Mapping[str, Mapping[str, An
         Section("Tuned design vs the paper's operating point vs PI",
                 "All three controllers are designed / tuned for the nominal plant and run on "
                 "the same plants, limits and reference steps.",
-                {"robustness over the load-inertia range": png_bytes(plot_robustness(summaries)),
-                 "simulations of every plant of the set": png_bytes(plot_runs(runs))},
+                {"robustness over the load-inertia range": figure_png(plot_robustness(summaries)),
+                 "simulations of every plant of the set": figure_png(plot_runs(runs))},
                 [comparison_table(summaries), case_table(runs)]),
         Section("Pareto set",
                 f"{summary['pareto_size']} non-dominated feasible candidates over "
                 f"{', '.join(summary['pareto_keys'])} (all minimised).",
-                {"Pareto set": png_bytes(plot_pareto(summary["pareto_all"], summaries))},
+                {"Pareto set": figure_png(plot_pareto(summary["pareto_all"], summaries))},
                 [Table(["settings", "max |z|", "min damping", "settling (s)",
                         "S_un peak (dB)", "verified"],
                        [[_settings_text(p["settings"]), p["max_pole_magnitude_over_set"],

@@ -1,0 +1,65 @@
+"""Issue 8: ``gpcdrive tune`` — JSON keys, --out files, bad input exit 2 with one line."""
+
+import json
+
+import pytest
+from click.testing import CliRunner
+
+from gpcdrive.cli.main import cli
+
+TINY = ["--set", "tune.samples=16", "--set", "tune.refine_budget=6", "--set",
+        "tune.refine_starts=1", "--set", "tune.ratio_points=2", "--set",
+        "analysis.ratio_points=3", "--set", "tune.Np_max=120", "--set", "tune.freq_points=64",
+        "--set", "tune.S_un_peak_db_max=80", "--set", "tune.S_yn_peak_db_max=40",
+        "--set", "tune.zeta_min=0.05", "--set", "tune.max_pareto=2", "--workers", "1"]
+
+REQUIRED = ("settings", "max_pole_magnitude_over_set", "min_damping_over_set", "overshoot_pct",
+            "settling_time_s", "peak_shaft_torque_Nm", "peak_current_A")
+
+
+@pytest.fixture(scope="module")
+def json_run():
+    r = CliRunner().invoke(cli, ["tune", "--json", *TINY])
+    return r
+
+
+def test_json_keys(json_run):
+    assert json_run.exit_code in (0, 1), json_run.output
+    d = json.loads(json_run.stdout)
+    for k in REQUIRED:
+        assert k in d
+    for k in ("pareto", "rejected_regions", "candidates_evaluated", "wall_time_s",
+              "paper_operating_point", "pi_baseline", "found"):
+        assert k in d
+    assert set(d["settings"]) >= {"Np", "Nu", "lam", "delta", "tau", "T_order", "T"}
+    assert (json_run.exit_code == 0) == d["found"]
+    assert d["candidates_evaluated"] >= 16
+
+
+def test_out_writes_report(tmp_path):
+    out = tmp_path / "t"
+    r = CliRunner().invoke(cli, ["tune", "--quiet", "--out", str(out), *TINY])
+    assert r.exit_code in (0, 1), r.output
+    for name in ("tune.json", "report.html", "pareto.png", "responses.png", "robustness.png",
+                 "pareto.csv"):
+        assert (out / name).stat().st_size > 0
+    html = (out / "report.html").read_text()
+    assert "paper operating point" in html and "PI baseline" in html
+    assert not list(out.glob(".*.tmp"))
+
+
+@pytest.mark.parametrize("args, field", [
+    (["--set", "tune.tau_max=1.5"], "tune.tau_max"),
+    (["--set", "tune.Np_min=700"], "tune.Np_max"),
+    (["--set", "tune.samples=0"], "tune.samples"),
+    (["--set", "tune.max_pole_magnitude=1.1"], "tune.max_pole_magnitude"),
+    (["--set", "tune.c_T_scales=[]"], "tune.c_T_scales"),
+    (["--set", "tune.sampels=5"], "tune.samples"),  # misspelt: did-you-mean names it
+    (["--workers", "0"], "--workers"),
+])
+def test_bad_input_exit_2(args, field):
+    r = CliRunner().invoke(cli, ["tune", *args])
+    assert r.exit_code == 2, r.output
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error:") and field in lines[0]
+    assert "Traceback" not in r.output

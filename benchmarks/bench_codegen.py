@@ -29,7 +29,7 @@ from _common import best_of, write
 from numba import njit
 
 from gpcdrive import config
-from gpcdrive.codegen import generate_from_config
+from gpcdrive.codegen import generate_from_config, verify
 from gpcdrive.control import kernels as k
 from gpcdrive.control.rst import RSTController
 from gpcdrive.errors import UnstableDesignWarning
@@ -128,6 +128,110 @@ def c_ns(exe: Path, n: int) -> float:
     return float(out.stdout.split()[0])
 
 
+# ---- float accuracy: why the increment form ----------------------------------------------
+F32 = np.float32
+
+
+def _f32_loop(form: str, rst, model, y0: float, w, noise, dist) -> np.ndarray:
+    """Closed loop with a float32 controller emulated in numpy scalars (plant in double).
+
+    ``increment``: the generated form (same operations in the same order as gpc.c, so it
+    must agree with the compiled float code bit for bit: checked in :func:`float_accuracy`).
+    ``direct``: the textbook RST recursion R Δu = g T w - S y with the raw S coefficients
+    (they cancel: S(1) = g T(1) ≈ 6e-4 while |S_i| ≈ 120). Limit inactive in this scenario.
+    """
+    dev = rst.deviation_form()
+    A, num = [float(a) for a in model.A], [float(b) for b in model.num]
+    yh, uh = [y0] * 64, [0.0] * 64
+    out = np.empty(w.size)
+    q = lambda a: [F32(x) for x in np.asarray(a, float)]  # noqa: E731
+    if form == "increment":
+        gT1, St, gTt, T, G = F32(dev["gT1"]), q(dev["St"]), q(dev["gTt"]), q(dev["T"][1:]), \
+            q(dev["Gamma"])
+        vh, ah = [F32(0)] * len(T), [F32(0)] * len(G)
+        dyh, dwh = [F32(0)] * (len(St) - 1), [F32(0)] * (len(gTt) - 1)
+        yp = wp = F32(y0)
+    else:
+        R, S, gT = q(rst.R[1:]), q(rst.S), q(rst.reference_gain * rst.T)
+        duh, yhc, whc = [F32(0)] * len(R), [F32(y0)] * len(S), [F32(y0)] * len(gT)
+    up = F32(0)
+    for t in range(w.size):
+        y = 0.0
+        for j in range(1, len(num)):
+            y += num[j] * uh[j - 1]
+        for i in range(1, len(A)):
+            y -= A[i] * yh[i - 1]
+        ym, wt = F32(y + float(noise[t])), F32(w[t])
+        if form == "increment":
+            dy, dw = ym - yp, wt - wp
+            v = gT1 * (wt - ym)
+            v -= St[0] * dy
+            for i in range(1, len(St)):
+                v -= St[i] * dyh[i - 1]
+            v += gTt[0] * dw
+            for i in range(1, len(gTt)):
+                v += gTt[i] * dwh[i - 1]
+            for i in range(len(T)):
+                v -= T[i] * vh[i]
+            for i in range(len(G)):
+                v -= G[i] * ah[i]
+            u = up + v
+            vh = [v] + vh[:-1]
+            ah = ([u - up] + ah[:-1]) if ah else ah
+            dyh = ([dy] + dyh[:-1]) if dyh else dyh
+            dwh = ([dw] + dwh[:-1]) if dwh else dwh
+            yp, wp = ym, wt
+        else:
+            yhc = [ym] + yhc[:-1]
+            whc = [wt] + whc[:-1]
+            du = F32(0)
+            for i in range(len(gT)):
+                du += gT[i] * whc[i]
+            for i in range(len(S)):
+                du -= S[i] * yhc[i]
+            for i in range(len(R)):
+                du -= R[i] * duh[i]
+            u = up + du
+            duh = [du] + duh[:-1]
+        up = u
+        yh = [y] + yh[:-1]
+        uh = [float(u) + float(dist[t])] + uh[:-1]
+        out[t] = float(u)
+    return out
+
+
+def float_accuracy(cc: str, work: Path) -> tuple[list[list[object]], dict[str, object]]:
+    """Max |u_float - u_double| (A) in closed loop on the paper's designs, linear regime."""
+    rows, res = [], {}
+    n = 3000
+    w = np.full(n, 40.0)
+    w[100:] = 41.0
+    noise = np.random.default_rng(5).normal(0.0, 0.01, n)
+    dist = np.zeros(n)
+    dist[n // 2:] = 1.0
+    for fs, Np in ((2000, 150), (3000, 600)):
+        c = config.load(overrides=[f"control.fs={fs}", f"gpc.Np={Np}"])
+        rst = c.design().rst
+        ref, bound = verify.float_error_bound(rst, 8.0, rst.model, 40.0, w, noise, dist)
+        exe = verify.build(generate_from_config(c, real="float"), work / f"acc_{fs}_{Np}", cc=cc)
+        got = np.array(verify.run(exe, verify.plant_commands(rst.model, 40.0, w, noise, dist)))
+        inc = _f32_loop("increment", rst, rst.model, 40.0, w, noise, dist)
+        direct = _f32_loop("direct", rst, rst.model, 40.0, w, noise, dist)
+        e_c = float(np.max(np.abs(got[:, 0] - ref[:, 0])))
+        e_dir = float(np.max(np.abs(direct - ref[:, 0])))
+        res[f"{fs}_{Np}"] = {
+            "max_abs_u_A": float(np.max(np.abs(ref[:, 0]))),
+            "increment_form_c_float_err_A": e_c,
+            "emulation_equals_c_bitwise": bool(np.array_equal(inc, got[:, 0])),
+            "first_order_bound_A": bound,
+            "direct_form_float_err_A": e_dir,
+            "direct_over_increment": e_dir / e_c,
+        }
+        rows.append([fs, Np, float(np.max(np.abs(ref[:, 0]))), e_c, bound, e_dir, e_dir / e_c,
+                     "yes" if res[f"{fs}_{Np}"]["emulation_equals_c_bitwise"] else "NO"])
+    return rows, res
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
@@ -187,6 +291,7 @@ def main() -> None:
             rows.append([fs, Np, ns["double"], ns["float"], numba_ns, py_ns,
                          size, "yes" if d.rst.stable else "NO", paper if paper else "-",
                          f"{paper * 1e3 / ns['double']:.0f}x" if paper else "-"])
+        acc_rows, acc = float_accuracy(cc, work)
     c_all = [v["c_double_ns"] for v in res.values()] + [v["c_float_ns"] for v in res.values()]
     at = {v["Np"]: v["c_double_ns"] for v in res.values() if v["fs_hz"] == 2000}
     summary = {
@@ -195,6 +300,7 @@ def main() -> None:
         "flags": "-std=c99 -O2 (gpc.c as its own translation unit, no LTO)",
         "calls_per_run": n, "rounds": reps,
         "cases": res,
+        "float_accuracy": acc,
         "flat_ratio_double_1000_150": at[1000] / at[150],
         "target_ns": TARGET_NS,
         "met": {"max_ns": max(c_all) <= TARGET_NS},
@@ -206,6 +312,11 @@ def main() -> None:
           "Python call [ns]", "gpc.o text [B]", "nominally stable", "paper DS1103 [µs]",
           "paper / C double"],
          rows),
+        ("float32 controller vs double, closed loop (step 40 -> 41 rad/s, 1 A load step, "
+         "0.01 rad/s noise; limit inactive), max |u_float - u_double| [A]",
+         ["fs [Hz]", "Np", "max abs u [A]", "increment form (gpc.c float)",
+          "first-order bound", "direct RST form (emulated)", "direct / increment",
+          "emulation == C bitwise"], acc_rows),
         ("Targets", ["what", "target", "measured", "met"], [
             ["max ns per gpc_step (C, both precisions)", TARGET_NS, max(c_all),
              summary["met"]["max_ns"]],

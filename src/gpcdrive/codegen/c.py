@@ -247,6 +247,10 @@ _SOURCE = Template("""\
 #error "${P}.c must not be compiled with -ffast-math / -Ofast (IEEE-754 semantics required)"
 #endif
 
+/* compile-time check: the working type is the IEEE-754 format the finiteness test reads
+ * (e.g. TI C2000 COFF has a 32-bit double: generate with --float float there) */
+typedef char ${P}_real_is_ieee_${real}[(sizeof(${P}_real_t) == ${nbytes}) ? 1 : -1];
+
 static const ${P}_real_t ${P}_gT1 = ${gT1};  /* g T(1) (A per rad/s) */
 ${arrays}
 
@@ -425,7 +429,7 @@ def generate_c(rst: RST, *, prefix: str = "gpc", real: str = "double", i_max_A: 
         info=_comment(info_lines), Ts=repr(float(rst.Ts)), i_max=_literal(i_max, "double"),
         dv=max(z.nt, 1), da=max(z.nG, 1), dy=max(z.nS - 1, 1), dw=max(z.nW - 1, 1),
         gT1=_literal(float(dev["gT1"]), real), arrays="\n".join(arrays),
-        finite_fns=_FINITE[real].format(P=P),
+        finite_fns=_FINITE[real].format(P=P), nbytes=8 if real == "double" else 4,
         a_line=f"        const {P}_real_t a = u - s->u_prev;\n" if z.nG > 0 else "",
         compute=_indent(_compute_body(z, P), 4), update=_indent(_update_body(z, P), 4),
     )

@@ -159,6 +159,9 @@ class RobustnessResult:
         stability by the small-gain theorem (sufficient, not necessary).
     Ts : float
         Sampling time (s).
+    zeros : ndarray (complex, n_values × n_zeros), optional
+        Zeros of the reference-to-speed transfer ``g T z^-(d+1) B / P`` (roots of T·B of the
+        real plant), for the pole-zero map of Fig. 6a.
     """
 
     param: str
@@ -170,6 +173,7 @@ class RobustnessResult:
     resonant_damping: np.ndarray
     small_gain_margin: np.ndarray
     Ts: float
+    zeros: np.ndarray | None = None
 
     @property
     def critical_magnitudes(self) -> np.ndarray:
@@ -215,10 +219,11 @@ def parameter_sweep(design: GPCDesign | RST, plant: TwoMassParams, param: str,
                                            ).zeta for p, v in zip(pole_sets, vals, strict=True)])
     nominal = discretize(plant, rst.Ts, rst.model.d)
     margins = np.array([small_gain_margin(rst, m, nominal, n_freq).margin for m in models])
+    zeros = _track([poly.roots_z(poly.mul(rst.T, m.B)) for m in models])
     return RobustnessResult(
         param=param, values=vals, poles=poles, max_pole_magnitude=mags, stable=mags < 1.0,
         critical=_critical_columns(poles, n_critical), resonant_damping=zeta,
-        small_gain_margin=margins, Ts=rst.Ts,
+        small_gain_margin=margins, Ts=rst.Ts, zeros=zeros,
     )
 
 

@@ -61,7 +61,8 @@ def _arrows(ax: Any, branch: np.ndarray, color: Any) -> None:
 
 def plot_pole_map(rob: RobustnessResult, zoom: tuple[float, float, float, float] | None = None
                   ) -> Figure:
-    """Closed-loop poles over the sweep with arrows for increasing parameter (Fig. 6a).
+    """Closed-loop poles (dots, arrows for increasing parameter) and zeros of the
+    reference-to-speed transfer (circles) over the sweep (Fig. 6a).
 
     Left: the unit circle; right: a zoom ``(re_min, re_max, im_min, im_max)`` (default: around
     the critical pole pairs) with the stability bound |z| = 1.
@@ -77,6 +78,9 @@ def plot_pole_map(rob: RobustnessResult, zoom: tuple[float, float, float, float]
             br = rob.poles[:, j]
             ax.plot(br.real, br.imag, ".", color=col, ms=3 if j not in crit else 5)
             _arrows(ax, br, col)
+        if rob.zeros is not None and rob.zeros.size:
+            zz = rob.zeros.ravel()
+            ax.plot(zz.real, zz.imag, "o", mfc="none", mec="k", ms=5, mew=0.7, label="zeros")
         ax.set_xlabel("real part")
         ax.set_ylabel("imaginary part")
         ax.grid(True, lw=0.3)

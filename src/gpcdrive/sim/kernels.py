@@ -29,8 +29,18 @@ from numba import njit
 
 from gpcdrive.control import kernels as ck
 from gpcdrive.control.pi import pi_init, pi_step
-from gpcdrive.sim.mechanics import shaft_torque, two_mass_deriv
-from gpcdrive.sim.sensors import SENSOR_STATE_SIZE, measure_speed, sensor_init
+from gpcdrive.sim.mechanics import (
+    MFC_D,
+    MFC_L,
+    MFV_D,
+    MFV_L,
+    MJ_DRIVE,
+    MJ_LOAD,
+    MW_EPS,
+    friction,
+    shaft_torque,
+)
+from gpcdrive.sim.sensors import measure_speed, sensor_init
 
 # controller kinds
 CTL_GPC = 0
@@ -102,43 +112,82 @@ def act_stage_torques(ap, ast, u_d, h):
     return kT * i0, kT * (u_d + dev * e_half), kT * (u_d + dev * e_full)
 
 
+@njit(cache=True, inline="always")
+def mech_deriv(w_d, w_l, theta, M_motor, M_load, mp, inv_J_drive, inv_J_load):
+    """Scalar form of :func:`gpcdrive.sim.mechanics.two_mass_deriv` (same shaft_torque and
+    friction functions; friction skipped where its coefficients are zero): returns
+    (dw_drive/dt, dw_load/dt, dtheta/dt). ``inv_J_*`` = 1/J (1/(kg m²))."""
+    dw = w_d - w_l
+    ms = shaft_torque(theta, dw, mp)
+    acc_d = M_motor - ms
+    acc_l = ms - M_load
+    if mp[MFC_D] != 0.0 or mp[MFV_D] != 0.0:
+        acc_d -= friction(w_d, mp[MFC_D], mp[MFV_D], mp[MW_EPS])
+    if mp[MFC_L] != 0.0 or mp[MFV_L] != 0.0:
+        acc_l -= friction(w_l, mp[MFC_L], mp[MFV_L], mp[MW_EPS])
+    return acc_d * inv_J_drive, acc_l * inv_J_load, dw
+
+
+@njit(cache=True, inline="always")
+def rk4_scalar(w_d, w_l, th, M_a, M_b, M_c, M_load, mp, h):
+    """One RK4 step (h, s) on scalars; motor torque M_a, M_b, M_c at 0, h/2, h.
+
+    Returns the new (w_drive, w_load, theta) and the motor-angle increment Δphi (rad) that RK4
+    gives for the augmented state (phi' = w_drive): ``h·w + h²/6·(k1 + k2 + k3)``.
+    """
+    ijd = 1.0 / mp[MJ_DRIVE]
+    ijl = 1.0 / mp[MJ_LOAD]
+    a1, b1, c1 = mech_deriv(w_d, w_l, th, M_a, M_load, mp, ijd, ijl)
+    hh = 0.5 * h
+    a2, b2, c2 = mech_deriv(w_d + hh * a1, w_l + hh * b1, th + hh * c1, M_b, M_load, mp,
+                            ijd, ijl)
+    a3, b3, c3 = mech_deriv(w_d + hh * a2, w_l + hh * b2, th + hh * c2, M_b, M_load, mp,
+                            ijd, ijl)
+    a4, b4, c4 = mech_deriv(w_d + h * a3, w_l + h * b3, th + h * c3, M_c, M_load, mp, ijd, ijl)
+    h6 = h / 6.0
+    dphi = h * w_d + h * h6 * (a1 + a2 + a3)
+    return (w_d + h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
+            w_l + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
+            th + h6 * (c1 + 2.0 * c2 + 2.0 * c3 + c4), dphi)
+
+
 @njit(cache=True)
 def rk4_period(x, M_a, M_b, M_c, M_load, mp, h, work):
-    """One RK4 step (h, s) with motor torque M_a, M_b, M_c at 0, h/2, h; returns Δphi (rad).
+    """Array form of :func:`rk4_scalar`: advances ``x`` in place, returns Δphi (rad).
 
-    ``Δphi`` is the motor-angle increment RK4 gives for the augmented state (phi' = w_drive):
-    ``h·w + h²/6·(k1 + k2 + k3)`` — so the encoder sees the same integration as the speed.
-    ``work`` is a (5, 3) scratch array.
+    ``work`` (a (5, 3) scratch array) is unused; kept for the call signature of
+    :func:`gpcdrive.sim.mechanics.two_mass_rk4`.
     """
-    k1 = work[0]
-    k2 = work[1]
-    k3 = work[2]
-    k4 = work[3]
-    xt = work[4]
-    w_start = x[0]
-    two_mass_deriv(x, M_a, M_load, mp, k1)
-    for i in range(3):
-        xt[i] = x[i] + 0.5 * h * k1[i]
-    two_mass_deriv(xt, M_b, M_load, mp, k2)
-    for i in range(3):
-        xt[i] = x[i] + 0.5 * h * k2[i]
-    two_mass_deriv(xt, M_b, M_load, mp, k3)
-    for i in range(3):
-        xt[i] = x[i] + h * k3[i]
-    two_mass_deriv(xt, M_c, M_load, mp, k4)
-    for i in range(3):
-        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    return h * w_start + h * h / 6.0 * (k1[0] + k2[0] + k3[0])
+    w_d, w_l, th, dphi = rk4_scalar(x[0], x[1], x[2], M_a, M_b, M_c, M_load, mp, h)
+    x[0] = w_d
+    x[1] = w_l
+    x[2] = th
+    return dphi
 
 
 @njit(cache=True)
 def integrate_period(x, ap, ast, u_d, M_load, mp, Ts, substeps, work):
-    """Advance the mechanics one control period with current reference u_d held; returns Δphi."""
+    """Advance the mechanics one control period with current reference u_d held; returns Δphi.
+
+    ``work`` is unused (kept for call compatibility; pass any float64 array).
+    """
     h = Ts / substeps
     dphi = 0.0
-    for _ in range(substeps):
-        m_a, m_b, m_c = act_stage_torques(ap, ast, u_d, h)
-        dphi += rk4_period(x, m_a, m_b, m_c, M_load, mp, h, work)
+    w_d, w_l, th = x[0], x[1], x[2]
+    if ap[ACT_MODE] == ACT_DEADTIME:
+        ast[AS_I] = u_d
+        m = ap[ACT_KT] * u_d
+        for _ in range(substeps):
+            w_d, w_l, th, dp = rk4_scalar(w_d, w_l, th, m, m, m, M_load, mp, h)
+            dphi += dp
+    else:
+        for _ in range(substeps):
+            m_a, m_b, m_c = act_stage_torques(ap, ast, u_d, h)
+            w_d, w_l, th, dp = rk4_scalar(w_d, w_l, th, m_a, m_b, m_c, M_load, mp, h)
+            dphi += dp
+    x[0] = w_d
+    x[1] = w_l
+    x[2] = th
     return dphi
 
 
@@ -171,24 +220,34 @@ def ctl_step(kind, coef, cstate, y, w):
     return pi_step(coef, cstate, y, w)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def run_two_mass(n_steps, substeps, Ts, mp, ap, sp, kind, coef, cstate, ref_k, ref_v, w0,
-                 load_k, load_v, M_load0, x, phi, rng, out):
+                 load_k, load_v, M_load0, x, phi, rng, out, ss, ast):
     """Closed loop over n_steps periods; fills ``out[N_SIG, n_steps]`` (see SIGNAL_NAMES).
 
     ``x`` = [w_drive, w_load, twist] initial state (mutated: final state on return), ``phi``
     initial motor angle (rad), ``cstate`` an initialised controller state (mutated), ``rng`` the
-    sensor generator state. The actuator starts in steady state at the controller's u(t-1).
-    Returns the final motor angle.
+    sensor generator state, ``ss`` / ``ast`` scratch arrays for the sensor state
+    (SENSOR_STATE_SIZE) and the actuator state (:func:`act_state_size`). The actuator starts in
+    steady state at the controller's u(t-1). Returns the final motor angle.
+
+    Compiled without numba's reference counting (``_nrt=False``, hence no allocation inside):
+    the atomic incref/decref of every array passed to the building blocks cost ~90 % of the
+    run time (measured 1450 → 120 ns per period at 10 sub-steps).
     """
-    work = np.empty((5, 3))
-    ss = np.empty(SENSOR_STATE_SIZE)
     sensor_init(sp, ss, phi, x[0])
-    ast = np.empty(AS_BUF + int(ap[ACT_D]))
     act_init(ap, ast, cstate[ck.U_PREV])
+    j_ref = 0
+    j_load = 0
+    w_ref = w0
+    m_load = M_load0
     for k in range(n_steps):
-        w_ref = profile_value(ref_k, ref_v, w0, k)
-        m_load = profile_value(load_k, load_v, M_load0, k)
+        while j_ref < ref_k.size and k >= ref_k[j_ref]:  # == profile_value, O(1) per step
+            w_ref = ref_v[j_ref]
+            j_ref += 1
+        while j_load < load_k.size and k >= load_k[j_load]:
+            m_load = load_v[j_load]
+            j_load += 1
         y = measure_speed(sp, ss, rng, x[0], phi)
         u = ctl_step(kind, coef, cstate, y, w_ref)
         out[SIG_W_REF, k] = w_ref
@@ -201,5 +260,5 @@ def run_two_mass(n_steps, substeps, Ts, mp, ap, sp, kind, coef, cstate, ref_k, r
         u_d = act_push(ap, ast, u)
         out[SIG_I_SQ, k] = u_d if ap[ACT_MODE] == ACT_DEADTIME else ast[AS_I]
         out[SIG_M_LOAD, k] = m_load
-        phi += integrate_period(x, ap, ast, u_d, m_load, mp, Ts, substeps, work)
+        phi += integrate_period(x, ap, ast, u_d, m_load, mp, Ts, substeps, x)
     return phi

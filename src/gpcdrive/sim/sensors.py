@@ -88,7 +88,7 @@ def sensor_init(sp, ss, phi0, w0):
         ss[SS_COUNT] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def measure_speed(sp, ss, rng, w_drive, phi):
     """Measured motor speed (rad/s) at a sampling instant from speed w_drive and angle phi."""
     if sp[SP_LINES] > 0.0:

@@ -42,7 +42,7 @@ from gpcdrive.sim.mechanics import (
     pack_mechanics,
 )
 from gpcdrive.sim.result import SimulationResult
-from gpcdrive.sim.sensors import new_rng, pack_sensor
+from gpcdrive.sim.sensors import SENSOR_STATE_SIZE, new_rng, pack_sensor
 
 DRIVES: dict[str, Callable[[Config, GPCDesign | None], SimulationResult]] = {}
 """Simulation entry points by ``sim.drive``; ``two_mass`` is built in."""
@@ -164,7 +164,9 @@ def build_scenario(config: Config, design: GPCDesign | None = None) -> Scenario:
 def run_scenario_arrays(sc: Scenario) -> np.ndarray:
     """Run the kernel; returns the signal array ``(N_SIG, n_steps)``."""
     out = np.empty((sk.N_SIG, sc.n_steps))
-    sk.run_two_mass(*sc.kernel_args(), out)
+    ss = np.zeros(SENSOR_STATE_SIZE)
+    ast = np.zeros(sk.act_state_size(sc.ap))
+    sk.run_two_mass(*sc.kernel_args(), out, ss, ast)
     return out
 
 

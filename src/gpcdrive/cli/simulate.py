@@ -1,0 +1,85 @@
+"""``gpcdrive simulate``: one closed-loop run; metrics on stdout, CSV + PNG (+ NPZ) to --out."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import click
+
+from gpcdrive.cli.common import (
+    atomic_write,
+    config_options,
+    echo_json,
+    handle_errors,
+    load_config,
+    output_options,
+    prepare_out_dir,
+)
+from gpcdrive.sim.result import SimulationResult
+from gpcdrive.sim.simulate import simulate as run_simulation
+
+COLUMNS = (("overshoot_pct", "overshoot %", "{:.2f}"), ("settling_time_s", "t_settle s", "{:.4f}"),
+           ("rise_time_s", "t_rise s", "{:.4f}"), ("peak_shaft_torque_Nm", "M_shaft,max Nm",
+                                                   "{:.3f}"),
+           ("peak_current_A", "i_sq,max A", "{:.3f}"), ("iae", "IAE rad", "{:.4g}"),
+           ("final_speed_error", "e_final rad/s", "{:.3g}"), ("stable", "stable", "{}"))
+
+
+def _cell(v: Any, fmt: str) -> str:
+    if v is None:
+        return "-"
+    return fmt.format(v)
+
+
+def metrics_table(m: dict[str, Any]) -> str:
+    """Plain-text table: one row per reference step."""
+    head = ["step"] + [h for _, h, _ in COLUMNS]
+    rows = []
+    for s in m["steps"]:
+        step = f"{s['w_from']:g}->{s['w_to']:g} @ {s['t_step_s']:g}s"
+        rows.append([step] + [_cell(s[k], f) for k, _, f in COLUMNS])
+    widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head))]
+    lines = ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in [head, *rows]]
+    lines.append(f"run: {'stable' if m['stable'] else 'NOT stable'}, peak |M_shaft| "
+                 f"{_cell(m['run_peak_shaft_torque_Nm'], '{:.3f}')} Nm, peak |i_sq*| "
+                 f"{_cell(m['run_peak_current_A'], '{:.3f}')} A")
+    return "\n".join(lines)
+
+
+def write_outputs(result: SimulationResult, out_dir, npz: bool = False) -> list[str]:
+    """Write ``sim.csv`` and ``sim.png`` (and ``sim.npz``) to ``out_dir``; returns the paths."""
+    from gpcdrive.report.timeplots import figure_png  # noqa: PLC0415  (matplotlib: only here)
+
+    paths = [str(result.to_csv(out_dir / "sim.csv"))]
+    atomic_write(out_dir / "sim.png", figure_png(result.plot()))
+    paths.append(str(out_dir / "sim.png"))
+    if npz:
+        paths.append(str(result.to_npz(out_dir / "sim.npz")))
+    return paths
+
+
+@click.command()
+@config_options
+@output_options
+@click.option("--npz", is_flag=True, help="Also write sim.npz (all signals + config) to --out.")
+@handle_errors
+def simulate(config_path: str | None, preset: str | None, overrides: tuple[str, ...],
+             as_json: bool, out_dir: str | None, quiet: bool, npz: bool) -> None:
+    """Simulate the closed loop of a configuration and print its step metrics (or --json).
+
+    Keys besides the core ones: plant.backlash_deg, sim.t_end, sim.w0, sim.steps,
+    sim.substeps, sim.controller ("gpc"/"pi"), sim.current_loop ("deadtime"/"first_order"),
+    sim.noise_std_rad_s, sim.encoder_lines, sim.load_steps, sim.J_load_ratio, [pi].
+    """
+    c = load_config(config_path, preset, overrides)
+    out = prepare_out_dir(out_dir)
+    result = run_simulation(c)
+    m = result.metrics()
+    files = write_outputs(result, out, npz) if out is not None else []
+    if as_json:
+        echo_json({**m, "files": files})
+        return
+    if not quiet:
+        click.echo(metrics_table(m))
+        for f in files:
+            click.echo(f"wrote {f}")

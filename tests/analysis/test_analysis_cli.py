@@ -98,3 +98,16 @@ def test_out_not_a_directory(tmp_path):
 def test_require_robust_exit_code(out_json):
     r = _run("--require-robust", "--quiet")
     assert r.exit_code == (0 if all(out_json["robustness"]["stable"]) else 1)
+
+
+def test_unstable_nominal_design():
+    # Np = 200 with the SI weights of the preset is nominally unstable (max |z| = 1.00006,
+    # see docs/analysis.md): the boundary is undefined (null), the run still succeeds
+    r = _run("--json", "--set", "gpc.Np=200")
+    assert r.exit_code == 0
+    s = json.loads(r.stdout)
+    assert s["nominal"]["stable"] is False
+    assert s["robustness"]["min_stable_ratio"] is None
+    assert s["parameters"]["dead_time"]["max_stable"] == -1
+    assert "warning: nominal closed loop is unstable" in r.stderr
+    assert _run("--quiet", "--require-robust", "--set", "gpc.Np=200").exit_code == 1

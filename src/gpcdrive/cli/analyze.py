@@ -201,16 +201,21 @@ def _text(s: dict[str, Any]) -> str:
     lines.append("J_load ratio   max |z|    stable")
     for ratio, m, st in zip(r["ratios"], r["max_pole_magnitude"], r["stable"], strict=True):
         lines.append(f"  {ratio:8.3f} {m:12.6f}   {'yes' if st else 'NO'}")
-    lines.append(f"stable J_load ratios (bisection in [{r['search_range'][0]:g}, "
-                 f"{r['search_range'][1]:g}]): {r['min_stable_ratio']:.6g} .. "
-                 f"{r['max_stable_ratio']:.6g}")
     p = s["parameters"]
-    for k in RATIO_PARAMS:
-        if k in p:
-            lines.append(f"stable {k} ratios: {p[k]['min_stable_ratio']:.4g} .. "
-                         f"{p[k]['max_stable_ratio']:.4g}")
-    lines.append(f"largest stable dead time: {p['dead_time']['max_stable']} samples "
-                 f"(nominal {p['dead_time']['nominal']})")
+    if not n["stable"]:
+        lines.append("the nominal loop is unstable: no stable parameter interval around the "
+                     "nominal plant; the sensitivity functions above are those of an unstable "
+                     "loop")
+    else:
+        lines.append(f"stable J_load ratios (bisection in [{r['search_range'][0]:g}, "
+                     f"{r['search_range'][1]:g}]): {r['min_stable_ratio']:.6g} .. "
+                     f"{r['max_stable_ratio']:.6g}")
+        for k in RATIO_PARAMS:
+            if k in p:
+                lines.append(f"stable {k} ratios: {p[k]['min_stable_ratio']:.4g} .. "
+                             f"{p[k]['max_stable_ratio']:.4g}")
+        lines.append(f"largest stable dead time: {p['dead_time']['max_stable']} samples "
+                     f"(nominal {p['dead_time']['nominal']})")
     lines.append(f"Np,min (eq. 16) = {s['Np_min']['Np_min']}")
     for t in s.get("tuning", {}).values():
         lines.append(f"tuning sweep of {t['param']}: see --json or --out")

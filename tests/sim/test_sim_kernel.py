@@ -107,7 +107,7 @@ def test_first_order_current_loop_equals_exact_solution():
 def test_rk4_is_fourth_order(rng):
     """Open loop, random held inputs: error vs expm falls by ~2^4 per halved sub-step.
 
-    Starts twisted (theta != 0) so no stage sits exactly at theta = 0 (see the xfail below).
+    Starts twisted (theta != 0) so no stage sits exactly at theta = 0 (historically a zero-gap bug at theta = 0; see the next test).
     """
     p = cfg.load().plant()
     Ts = 1 / 400  # coarse period: omega_res h = 0.32 .. 0.04, far above rounding
@@ -129,9 +129,6 @@ def test_rk4_is_fourth_order(rng):
     assert all(13 < r < 19 for r in ratios), (errs, ratios)
 
 
-@pytest.mark.xfail(strict=True, reason="sim.mechanics.shaft_torque returns 0 at theta == 0 "
-                   "even with zero gap (drops d_T*dw); fix there: '>=' / '<=' in the flank "
-                   "tests. Strict: this fails loudly once fixed, then drop the mark.")
 def test_zero_gap_shaft_torque_at_zero_twist():
     p = cfg.load().plant()
     mp = pack_mechanics(p, backlash_deg=0.0)

@@ -6,8 +6,8 @@ State ``x = [w_drive, w_load, theta]`` (rad/s, rad/s, rad), theta the shaft twis
 
 Shaft torque with the dead-zone backlash model (total gap ``2·half_gap``)::
 
-    M_shaft = c_T (theta - half_gap) + d_T Δw    if theta >  half_gap
-              c_T (theta + half_gap) + d_T Δw    if theta < -half_gap
+    M_shaft = c_T (theta - half_gap) + d_T Δw    if theta >=  half_gap
+              c_T (theta + half_gap) + d_T Δw    if theta <= -half_gap
               0                                  otherwise
 
 With ``half_gap = 0`` this is exactly the linear shaft of eq. (3). Friction on each side is
@@ -46,9 +46,9 @@ def pack_mechanics(p: TwoMassParams, backlash_deg: float = 0.0,
 def shaft_torque(theta, dw, mp):
     """Shaft torque (Nm) for twist theta (rad) and speed difference dw (rad/s)."""
     hg = mp[MHALF_GAP]
-    if theta > hg:
+    if theta >= hg:  # '>=': with zero gap the shaft is linear everywhere, theta = 0 included
         return mp[MC_T] * (theta - hg) + mp[MD_T] * dw
-    if theta < -hg:
+    if theta <= -hg:
         return mp[MC_T] * (theta + hg) + mp[MD_T] * dw
     return 0.0
 

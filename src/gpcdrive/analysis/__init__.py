@@ -9,12 +9,16 @@ explicitly.
 from gpcdrive.analysis.robustness import (
     PoleDamping,
     RobustnessResult,
+    is_stable_at,
     load_ratio_sweep,
     max_stable_dead_time,
+    multiplicative_uncertainty,
     parameter_sweep,
     resonant_pole_damping,
     small_gain_margin,
     stability_boundary,
+    varied_model,
+    varied_plant,
 )
 from gpcdrive.analysis.sensitivity import SensitivityResult, sensitivities
 
@@ -22,11 +26,15 @@ __all__ = [
     "PoleDamping",
     "RobustnessResult",
     "SensitivityResult",
+    "is_stable_at",
     "load_ratio_sweep",
     "max_stable_dead_time",
+    "multiplicative_uncertainty",
     "parameter_sweep",
     "resonant_pole_damping",
     "sensitivities",
     "small_gain_margin",
     "stability_boundary",
+    "varied_model",
+    "varied_plant",
 ]

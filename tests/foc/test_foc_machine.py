@@ -96,10 +96,9 @@ def test_rk4_trajectory_matches_solve_ivp():
     u = complex(40.0, -25.0)  # constant voltage vector (DC injection)
     x = np.zeros(fk.N_X)
     x[fk.X_WD] = x[fk.X_WL] = w_m
-    scratch = [np.zeros(fk.N_X) for _ in range(5)]
     h, n = 1e-5, 5000
-    for _ in range(n):
-        fk.drive_rk4(x, u.real, u.imag, 0.0, ip, mp, h, *scratch)
+    for _ in range(n // 10):
+        fk.drive_period(x, u.real, u.imag, 0.0, ip, mp, h, 10)
 
     def rhs(_t, y):
         di, dpsi, _, _ = t_circuit_deriv(M, complex(y[0], y[1]), complex(y[2], y[3]), u, w_m)
@@ -120,3 +119,32 @@ def test_validation_names_the_field():
     with pytest.raises(ParameterError, match="psi_R"):
         M.k_T(0.0)
     assert math.isfinite(M.tau_sigma)
+
+
+def test_scalar_joint_derivative_equals_array_form(rng):
+    """The kernel's register form vs im_deriv + mechanics.two_mass_deriv (backlash, friction)."""
+    p = TwoMassParams.kiel2010()
+    mp = pack_mechanics(p, 2.52, 0.3, 0.01, 0.2, 0.02)
+    ip = M.pack()
+    for _ in range(50):
+        x = np.concatenate([rng.normal(0, 50, 2), rng.normal(0, 0.05, 1), rng.normal(0, 5, 2),
+                            rng.normal(0, 0.5, 2), [0.0]])
+        u_a, u_b, ml = rng.normal(0, 200), rng.normal(0, 200), rng.normal(0, 10)
+        dx = np.zeros(fk.N_X)
+        fk.joint_deriv_array(x, u_a, u_b, ml, ip, mp, dx)
+        d = fk.joint_deriv(*x[:7], u_a, u_b, ml, ip, mp, 1 / p.J_drive, 1 / p.J_load)
+        np.testing.assert_allclose(d, dx[:7], rtol=1e-12, atol=1e-9)
+        assert dx[fk.X_PHI] == x[fk.X_WD]
+    # one RK4 step of the register form vs a textbook RK4 on the array form
+    x = np.array([40.0, 39.0, 0.03, 3.0, 1.0, 0.6, 0.1, 0.0])
+    h = 1e-4
+    k = []
+    for c, prev in ((0.0, None), (0.5, 0), (0.5, 1), (1.0, 2)):
+        xs = x if prev is None else x + c * h * k[prev]
+        dx = np.zeros(fk.N_X)
+        fk.joint_deriv_array(xs, 100.0, -50.0, 2.0, ip, mp, dx)
+        k.append(dx)
+    expected = x + h / 6 * (k[0] + 2 * k[1] + 2 * k[2] + k[3])
+    y = x.copy()
+    fk.drive_rk4(y, 100.0, -50.0, 2.0, ip, mp, h)
+    np.testing.assert_allclose(y, expected, rtol=1e-13, atol=1e-13)

@@ -262,3 +262,40 @@ def test_cli_require_stable(tmp_path):
     assert "unstable" in res.output and not out.exists()
     res = r.invoke(codegen, ["--out", str(out), "--set", "gpc.Np=200"])
     assert res.exit_code == 0 and "warning: nominal closed loop is unstable" in res.output
+
+
+@needs_cc
+def test_c_specific_input_handling(exes):
+    """Where C cannot raise: a non-finite gpc_init argument is replaced by 0, fault flag set;
+    invalid gpc_set_limit values are ignored (the Python class raises for both)."""
+    exe = exes["paper_Np150", "double"]
+    out = run(exe, ["i nan 1.0", "s 0.0 0.0", "i 40.0 inf", "s 40.0 40.0",
+                    "i 40.0 100.0", "s 40.0 40.0",           # u0 clipped to i_max = 8
+                    "l 0.0", "l -3.0", "l nan", "l inf", "s 40.0 40.0",
+                    "l 2.0", "s 40.0 40.0"])
+    assert out[0] == [1.0, 1.0, 0.0]            # y0 -> 0, u0 = 1 kept: steady at (0, 1 A)
+    assert out[1] == [0.0, 1.0, 0.0]            # y0 = 40 kept, u0 -> 0: steady at (40, 0)
+    assert out[2][0] == 8.0 and out[2][1] == 0.0
+    assert out[3][0] == 8.0                      # invalid limits ignored: still +-8 A
+    assert out[4][0] == 2.0                      # valid limit applied
+
+
+@needs_cc
+def test_two_prefixes_link_into_one_program(tmp_path):
+    """Two controllers (e.g. two axes) in one firmware: no symbol clashes."""
+    objs = []
+    for prefix, ov in (("ax1", ["gpc.Np=150"]), ("ax2", ["gpc.Np=600"])):
+        code = generate_from_config(config.load(overrides=ov), prefix=prefix)
+        for n, t in code.files().items():
+            (tmp_path / n).write_text(t)
+        o = tmp_path / f"{prefix}.o"
+        subprocess.run([CC, *CFLAGS, "-c", str(tmp_path / code.source_name), "-o", str(o)],
+                       check=True)
+        objs.append(str(o))
+    (tmp_path / "main.c").write_text(
+        '#include "ax1.h"\n#include "ax2.h"\nint main(void) { ax1_state_t a; ax2_state_t b;\n'
+        'ax1_init(&a, 40.0, 0.0); ax2_init(&b, 40.0, 0.0);\n'
+        'return (ax1_step(&a, 40.0, 41.0) > 0.0 && ax2_step(&b, 40.0, 41.0) > 0.0) ? 0 : 1; }\n')
+    exe = tmp_path / "main"
+    subprocess.run([CC, *CFLAGS, "-o", str(exe), str(tmp_path / "main.c"), *objs], check=True)
+    assert subprocess.run([str(exe)]).returncode == 0

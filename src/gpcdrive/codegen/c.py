@@ -209,8 +209,8 @@ typedef struct {
 } ${P}_state_t;
 
 /* Bumpless start in steady state at speed y0 (rad/s) with output u0 (A); the limit is reset to
- * +-${UP}_I_MAX_A, u0 is clipped to it, the fault flag cleared. Non-finite y0/u0 start at 0
- * with the fault flag set. */
+ * +-${UP}_I_MAX_A, u0 is clipped to it, the fault flag cleared. A non-finite y0 or u0 is
+ * replaced by 0 and the fault flag set. */
 void ${P}_init(${P}_state_t *s, double y0, double u0);
 
 /* One control period: measured speed y, reference w (rad/s); returns the limited i_sq* (A).
@@ -268,8 +268,9 @@ void ${P}_init(${P}_state_t *s, double y0, double u0)
     ${P}_state_t z = {0};
     ${P}_real_t y = (${P}_real_t)y0;
     ${P}_real_t u = (${P}_real_t)u0;
-    int bad = !(${P}_finite(y) && ${P}_finite(u));
-    if (bad) { y = 0; u = 0; }
+    int bad = 0;
+    if (!${P}_finite(y)) { y = 0; bad = 1; }
+    if (!${P}_finite(u)) { u = 0; bad = 1; }
     *s = z;
     s->u_lo = -(${P}_real_t)${UP}_I_MAX_A;
     s->u_hi = (${P}_real_t)${UP}_I_MAX_A;

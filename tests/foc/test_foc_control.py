@@ -48,19 +48,51 @@ def test_current_loop_gain_definition():
     np.testing.assert_allclose(np.roots([1, -1, 0.25]), [0.5, 0.5], atol=1e-7)
     with pytest.raises(ParameterError, match="drive.current_bandwidth_hz"):
         f.current_loop_gain(0.2 / TS, TS)
+    # n = 0: first-order loop g / (z - 1 + g), |H| = 1/sqrt(2) by the same closed form
+    g0 = f.current_loop_gain(200.0, TS, 0)
+    z = np.exp(1j * 2 * math.pi * 200.0 * TS)
+    assert abs(g0 / (z - 1 + g0)) == pytest.approx(1 / math.sqrt(2), rel=1e-12)
+    assert f.current_loop_peak(0.25, 1) == pytest.approx(1.0, abs=1e-9)  # real poles: no peak
+    assert f.max_current_bandwidth_hz(TS, 1) == pytest.approx(480.5, rel=2e-3)  # g = 0.4
 
 
-def test_current_step_follows_designed_loop():
+def designed_filter(g, n):
+    """H(z) = g / (z^n (z - 1) + g) as lfilter coefficients in z^-1."""
+    num = np.zeros(n + 2)
+    num[-1] = g
+    den = np.zeros(n + 2)
+    den[0], den[1] = 1.0, -1.0
+    den[-1] += g
+    return num, den
+
+
+@pytest.mark.parametrize("n_delay", [1, 0, 2])
+def test_current_step_follows_designed_loop(n_delay):
     """Simulated i_sq (true flux frame, at 40 rad/s) vs H(z) applied to the step."""
     step = 4.0
-    out = run_iq(lambda k: np.where(k >= 3, step, 0.0), t_end=0.03)
-    g = f.current_loop_gain(200.0, TS)
-    iq_ref = out[fk.O_IQ_REF]
-    expected = lfilter([0, 0, g], [1, -1, g], iq_ref)  # g z^-2 / (1 - z^-1 + g z^-2)
+    out = run_iq(lambda k: np.where(k >= 3, step, 0.0), t_end=0.03,
+                 extra=[f"drive.pwm_delay={n_delay}"])
+    g = f.current_loop_gain(200.0, TS, n_delay)
+    expected = lfilter(*designed_filter(g, n_delay), out[fk.O_IQ_REF])
     i_q = out[fk.O_I_Q]
     assert np.max(np.abs(i_q - expected)) < 0.02 * step  # decoupling from sampled values
-    assert np.max(i_q) <= step * 1.003  # real poles: no overshoot (measured 0.0 %)
+    if n_delay <= 1:
+        assert np.max(i_q) <= step * 1.003  # real poles: no overshoot (measured 0.0 %)
     assert np.max(np.abs(out[fk.O_I_D] - 3.0)) < 0.05 * step  # d-axis stays at Psi*/L_m
+
+
+def test_delay_compensation_decouples_at_speed():
+    """At 150 rad/s (300 rad/s electrical) the inverse-Park advance (n + 1/2) w_s Ts matters."""
+    def iq(k):
+        return np.where(k >= 3, 4.0, 0.0)
+
+    dev = {}
+    for comp in ("true", "false"):
+        out = run_iq(iq, t_end=0.03, extra=["sim.w0=150", "sim.steps=[[0.03, 150.0]]",
+                                             f"drive.delay_compensation={comp}"])
+        dev[comp] = np.max(np.abs(out[fk.O_I_D] - 3.0))
+    assert dev["true"] < 0.5  # A, measured 0.35
+    assert dev["false"] > 4 * dev["true"]  # measured 2.37 A: the frame error rotates i_s
 
 
 def fit_sine(x, k, w):

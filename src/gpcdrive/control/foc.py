@@ -17,13 +17,14 @@ One control period (sampling instant t_k), in this order::
 The controller carries its own copy of the machine parameters (the "hat" values), so a parameter
 mismatch between estimator/decoupling and the simulated machine can be studied.
 
-Current-loop tuning (discrete, delay-aware): per axis the decoupled plant sampled at T_s with the
-one-period PWM delay is ``i(k+1) = a i(k) + β u(k-1)``, ``a = exp(-T_s R̂_σ/L̂_σ)``,
+Current-loop tuning (discrete, delay-aware): per axis the decoupled plant sampled at T_s with a
+PWM delay of n periods is ``i(k+1) = a i(k) + β u(k-n)``, ``a = exp(-T_s R̂_σ/L̂_σ)``,
 ``β = (1 - a)/R̂_σ``. The PI zero cancels the plant pole (``K_i T_s = K_p (1 - a)``) and the
-closed current loop is ``H(z) = g / (z² - z + g)`` with ``g = β K_p``; ``g`` is chosen so that
-|H| = 1/√2 at the designed bandwidth (:func:`current_loop_gain`). Up to g = 1/4 (219 Hz at
-3 kHz) both poles are real: no overshoot, so the stator current stays within its reference's
-magnitude; the default 200 Hz gives g = 0.237. (A continuous IMC tuning K_p = α L̂_σ with the
+closed current loop is ``H(z) = g / (z^n (z - 1) + g)`` with ``g = β K_p``; ``g`` is chosen so
+that |H| = 1/√2 at the designed bandwidth (:func:`current_loop_gain`). For n = 1 (default),
+``H = g/(z² - z + g)``: up to g = 1/4 (219 Hz at 3 kHz) both poles are real, no overshoot, so
+the stator current stays within its reference's magnitude; the default 200 Hz gives
+g = 0.237. (A continuous IMC tuning K_p = α L̂_σ with the
 same delay overshoots by 14 % at α = 2π·200 Hz.)
 
 Flux controller: I-P form (proportional part on the estimated flux only, so the reference
@@ -110,47 +111,63 @@ class FOCSettings:
         return self.U_dc / math.sqrt(3.0)
 
 
-G_MAX = 0.4
-"""Largest current-loop gain g accepted (|H| peaks at +0.74 dB; 0.16 f_s bandwidth)."""
+H_PEAK_MAX = 10.0 ** (0.75 / 20.0)
+"""Largest resonance peak of the designed current loop accepted (0.75 dB; g = 0.4 for n = 1)."""
 
 
-def current_loop_gain(bandwidth_hz: float, Ts: float) -> float:
-    """Gain g of ``H(z) = g/(z² - z + g)`` with |H(e^{jωT_s})| = 1/√2 at ω = 2π bandwidth_hz.
+def _gain_at(theta: float, n_delay: int) -> float:
+    z = complex(math.cos(theta), math.sin(theta))
+    w = z**n_delay * (z - 1.0)
+    return w.real + math.sqrt(w.real**2 + abs(w) ** 2)
 
-    Closed form: with ``w = e^{2jθ} - e^{jθ}``, ``θ = ω T_s``, ``2 g² = |w + g|²`` gives
-    ``g = Re w + sqrt(Re(w)² + |w|²)``.
+
+def current_loop_peak(g: float, n_delay: int = 1) -> float:
+    """max |H(e^{jθ})| over the unit circle (inf if H is unstable)."""
+    den = np.zeros(n_delay + 2)
+    den[0], den[1], den[-1] = 1.0, -1.0, den[-1] + g
+    if np.max(np.abs(np.roots(den))) >= 1.0:
+        return math.inf
+    z = np.exp(1j * np.linspace(0.0, math.pi, 4097))
+    return float(np.max(np.abs(current_loop_response(g, z, n_delay))))
+
+
+def current_loop_gain(bandwidth_hz: float, Ts: float, n_delay: int = 1) -> float:
+    """Gain g of ``H(z) = g/(z^n (z - 1) + g)`` with |H(e^{jωT_s})| = 1/√2 at
+    ω = 2π bandwidth_hz (n = PWM delay in periods).
+
+    Closed form: with ``w = z^n (z - 1)``, ``z = e^{jθ}``, ``θ = ω T_s``, ``2 g² = |w + g|²``
+    gives ``g = Re w + sqrt(Re(w)² + |w|²)``. Raises :class:`ParameterError` if the loop would
+    peak above :data:`H_PEAK_MAX`.
     """
     th = 2.0 * math.pi * check_positive("drive.current_bandwidth_hz", bandwidth_hz) * Ts
-    w = complex(math.cos(2 * th) - math.cos(th), math.sin(2 * th) - math.sin(th))
-    g = w.real + math.sqrt(w.real**2 + abs(w) ** 2) if th < math.pi else math.inf
-    if not g <= G_MAX:
-        f_max = max_current_bandwidth_hz(Ts)
+    g = _gain_at(th, n_delay) if th < math.pi else math.inf
+    if not current_loop_peak(g, n_delay) <= H_PEAK_MAX:
+        f_max = max_current_bandwidth_hz(Ts, n_delay)
         raise ParameterError("drive.current_bandwidth_hz", bandwidth_hz,
-                             f"a number > 0 and <= {f_max:.4g} Hz at Ts = {Ts:.4g} s "
-                             f"(current-loop gain g <= {G_MAX})")
+                             f"a number > 0 and <= {f_max:.4g} Hz at Ts = {Ts:.4g} s and "
+                             f"pwm_delay = {n_delay} (current-loop peak <= 0.75 dB)")
     return g
 
 
-def max_current_bandwidth_hz(Ts: float) -> float:
-    """Bandwidth (Hz) of the loop with g = :data:`G_MAX` (bisection on θ)."""
-    lo, hi = 1e-9, math.pi * 0.999
-    for _ in range(100):
+def max_current_bandwidth_hz(Ts: float, n_delay: int = 1) -> float:
+    """Largest designable bandwidth (Hz): bisection on θ for the peak limit."""
+    lo, hi = 1e-6, math.pi * 0.999
+    for _ in range(60):
         mid = 0.5 * (lo + hi)
-        w = complex(math.cos(2 * mid) - math.cos(mid), math.sin(2 * mid) - math.sin(mid))
-        g = w.real + math.sqrt(w.real**2 + abs(w) ** 2)
-        lo, hi = (mid, hi) if g < G_MAX else (lo, mid)
+        lo, hi = (mid, hi) if current_loop_peak(_gain_at(mid, n_delay), n_delay) <= H_PEAK_MAX \
+            else (lo, mid)
     return lo / (2.0 * math.pi * Ts)
 
 
-def current_loop_response(g: float, z: np.ndarray) -> np.ndarray:
-    """Designed closed current loop ``H(z) = g / (z² - z + g)`` (i_dq / i_dq*) at points z."""
-    return g / (z * z - z + g)
+def current_loop_response(g: float, z: np.ndarray, n_delay: int = 1) -> np.ndarray:
+    """Designed closed current loop ``H(z) = g / (z^n (z - 1) + g)`` (i_dq / i_dq*) at z."""
+    return g / (z**n_delay * (z - 1.0) + g)
 
 
 def pack_foc(est: InductionMachineParams, s: FOCSettings, Ts: float) -> np.ndarray:
     """Packed parameter array of the FOC kernels from the controller's machine parameters."""
     Ts = check_positive("Ts", Ts)
-    g = current_loop_gain(s.current_bandwidth_hz, Ts)
+    g = current_loop_gain(s.current_bandwidth_hz, Ts, s.pwm_delay)
     a_i = math.exp(-Ts * est.R_sigma / est.L_sigma)
     kp_i = g * est.R_sigma / (1.0 - a_i)  # g / β
     a_p = 2.0 * math.pi * s.flux_bandwidth_hz

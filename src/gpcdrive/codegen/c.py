@@ -443,6 +443,13 @@ def _indent(text: str, n: int) -> str:
     return "\n".join(pad + line if line else line for line in text.splitlines())
 
 
+def _short(v: object, n: int = 6) -> str:
+    """repr of a value; long lists abbreviated (first values and the count)."""
+    if isinstance(v, list | tuple) and len(v) > n:
+        return "[" + ", ".join(repr(x) for x in v[:n]) + f", ... ({len(v)} values)]"
+    return repr(v)
+
+
 def design_info(c: Config, design: GPCDesign) -> dict[str, str]:
     """The comment-header lines recording a configuration's design (plant, fs, Np, …)."""
     p = c.plant()
@@ -457,11 +464,11 @@ def design_info(c: Config, design: GPCDesign) -> dict[str, str]:
                   + "[" + ", ".join(f"{b:.17g}" for b in design.model.B) + "]"),
         "fs": f"{c['control']['fs']!r} Hz",
         "Np, Nu": f"{s.N_p}, {s.N_u} (N1 = {design.N1}, N2 = {design.N2})",
-        "lambda": repr(g["lam"]),
-        "delta": repr(g["delta"]),
+        "lambda": _short(g["lam"]),
+        "delta": _short(g["delta"]),
         "scaling": g["scaling"],
         "T filter": (f"tau = {g['tau']!r}, order {g['T_order']}" if g["T"] is None
-                     else f"explicit {g['T']!r}"),
+                     else f"explicit {_short(g['T'])}"),
         "i_max": f"{c['control']['i_max']!r} A",
     }
 

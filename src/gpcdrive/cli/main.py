@@ -11,6 +11,8 @@ from gpcdrive.cli.codegen import codegen
 from gpcdrive.cli.config_cmd import config_group
 from gpcdrive.cli.design import design
 from gpcdrive.cli.reproduce import reproduce_cmd
+from gpcdrive.cli.simulate import simulate
+from gpcdrive.cli.sweep import sweep
 from gpcdrive.cli.tune import tune
 
 
@@ -32,6 +34,8 @@ cli.add_command(analyze)
 cli.add_command(reproduce_cmd)
 cli.add_command(bench)
 cli.add_command(tune)
+cli.add_command(simulate)
+cli.add_command(sweep)
 # further commands register here, one line each
 
 

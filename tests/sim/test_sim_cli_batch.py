@@ -1,0 +1,158 @@
+"""`gpcdrive simulate` / `gpcdrive sweep` and batch runs: outputs, bad input, determinism."""
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import gpcdrive.config as cfg
+from gpcdrive.cli.main import cli
+from gpcdrive.errors import ConfigError
+from gpcdrive.sim import simulate as simmod
+from gpcdrive.sim.batch import grid, run_batch, scenario_metrics
+
+SHORT = ["--set", "sim.t_end=0.05", "--set", "sim.steps=[[0.005, 41.0], [0.03, 40.0]]",
+         "--set", "gpc.Np=300"]
+REQUIRED = ("overshoot_pct", "settling_time_s", "peak_shaft_torque_Nm", "peak_current_A",
+            "final_speed_error", "stable", "steps")
+
+
+def one_line_exit_2(r, needle):
+    assert r.exit_code == 2, (r.exit_code, r.output)
+    assert r.stdout == ""
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and needle in err[0], err
+    assert "Traceback" not in r.output
+
+
+def test_simulate_json_keys_and_files(tmp_path):
+    out = tmp_path / "o"
+    r = CliRunner().invoke(cli, ["simulate", "--json", "--out", str(out),
+                                 "--set", "plant.backlash_deg=2.52", *SHORT])
+    assert r.exit_code == 0, r.output
+    m = json.loads(r.stdout)
+    for k in REQUIRED:
+        assert k in m
+    assert len(m["steps"]) == 2
+    for k in REQUIRED[:-1]:
+        assert m[k] == m["steps"][0][k] or k == "stable"
+    data = np.loadtxt(out / "sim.csv", delimiter=",", skiprows=1)
+    assert data.shape[0] == 151  # t = 0 .. 0.05 s at 3 kHz
+    assert (out / "sim.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the JSON metrics are those of the written run: first window t in [0.005, 0.03) s,
+    # samples 15..89 at 3 kHz; column 6 is i_sq_ref
+    assert m["peak_current_A"] == pytest.approx(np.max(np.abs(data[15:90, 6])), rel=1e-9)
+
+
+def test_simulate_text_table():
+    r = CliRunner().invoke(cli, ["simulate", "--set", "sim.controller=pi", *SHORT])
+    assert r.exit_code == 0, r.output
+    assert "41->40" in r.stdout and "run:" in r.stdout
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--set", "sim.controller=lqr"], "sim.controller"),
+    (["--set", "sim.current_loop=ideal"], "sim.current_loop"),
+    (["--set", "sim.substeps=0"], "sim.substeps"),
+    (["--set", "sim.J_load_ratio=0"], "sim.J_load_ratio"),
+    (["--set", "pi.tuning=ziegler"], "pi.tuning"),
+    (["--set", "pi.a=1"], "pi.a"),
+    (["--set", "sim.controller=pi", "--set", "pi.tuning=explicit"], "pi.kp"),
+    (["--set", "sim.w0=1000", "--set", "plant.friction_viscous_drive_Nms=1"], "sim.w0"),
+    (["--set", "control.fs=100", "--set", "sim.substeps=1", "--set", "gpc.Np=20"],
+     "sim.substeps"),
+])
+def test_simulate_bad_input(args, needle):
+    one_line_exit_2(CliRunner().invoke(cli, ["simulate", *SHORT, *args]), needle)
+
+
+def test_simulate_bad_out_dir(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    one_line_exit_2(CliRunner().invoke(cli, ["simulate", *SHORT, "--out", str(f / "d")]),
+                    "--out")
+
+
+def test_sweep_json_and_csv(tmp_path):
+    csv_path = tmp_path / "s.csv"
+    r = CliRunner().invoke(cli, ["sweep", *SHORT, "--grid", "sim.controller=gpc,pi",
+                                 "--grid", "plant.backlash_deg=0,2.52,5", "--processes", "1",
+                                 "--json", "--out", str(csv_path)])
+    assert r.exit_code == 0, r.output
+    rows = json.loads(r.stdout)
+    assert len(rows) == 6
+    assert [(x["sim.controller"], x["plant.backlash_deg"]) for x in rows] == [
+        (c, b) for c in ("gpc", "pi") for b in (0, 2.52, 5)]
+    for x in rows:
+        for k in REQUIRED:
+            assert k in x
+    lines = csv_path.read_text().splitlines()
+    assert len(lines) == 7 and lines[0].startswith("sim.controller,plant.backlash_deg,")
+
+
+def test_sweep_grid_file_and_list_values(tmp_path):
+    g = tmp_path / "g.toml"
+    g.write_text('[sweep]\n"gpc.lam" = [10.0, 20.0]\n')
+    r = CliRunner().invoke(cli, ["sweep", *SHORT, "--grid-file", str(g), "--processes", "1",
+                                 "--grid", "sim.steps=[[0.01, 42.0]],[[0.01, 38.0]]",
+                                 "--quiet", "--json"])
+    assert r.exit_code == 0, r.output
+    rows = json.loads(r.stdout)
+    assert len(rows) == 4
+    assert rows[0]["sim.steps"] == [[0.01, 42.0]] and rows[1]["sim.steps"] == [[0.01, 38.0]]
+
+
+@pytest.mark.parametrize("args,needle", [
+    ([], "--grid is missing"),
+    (["--grid", "sim.controlr=gpc,pi"], "did you mean 'sim.controller'"),
+    (["--grid", "sim.controller"], "--grid"),
+    (["--grid", "sim.controller=gpc,lqr"], "sim.controller"),
+    (["--grid", "gpc.Np=100,-1"], "gpc.Np"),
+    (["--grid", "sim.steps=[[9.0, 41.0]]"], "after sim.t_end"),
+    (["--grid", "gpc.Np=100", "--processes", "0"], "--processes"),
+    (["--grid", "gpc.Np=100", "--grid-file", "/nonexistent/g.toml"], "--grid-file"),
+    (["--grid", "gpc.Np=100", "--out", "/nonexistent/dir/s.csv"], "--out"),
+])
+def test_sweep_bad_input(args, needle):
+    one_line_exit_2(CliRunner().invoke(cli, ["sweep", *SHORT, *args]), needle)
+
+
+def test_batch_parallel_equals_sequential():
+    base = cfg.load().with_overrides({"sim.t_end": 0.05, "sim.steps": [[0.005, 41.0]],
+                                      "gpc.Np": 300, "sim.noise_std_rad_s": 0.02})
+    scen = grid({"sim.seed": [1, 2], "sim.J_load_ratio": [0.8, 1.2], "sim.controller": ["gpc",
+                                                                                       "pi"]})
+    seq = run_batch(base, scen, processes=1, progress=False)
+    par = run_batch(base, scen, processes=2, progress=False)
+    assert seq == par
+    assert len({json.dumps(r["steps"]) for r in seq}) == 8  # all scenarios differ
+    # one row equals a direct run of the same configuration
+    direct = simmod.simulate(base.with_overrides(scen[3])).metrics()
+    assert seq[3]["iae"] == direct["iae"] and seq[3]["steps"] == direct["steps"]
+
+
+def test_batch_rejects_bad_scenario_before_running():
+    base = cfg.load()
+    with pytest.raises(ConfigError, match="gpc.Np"):
+        run_batch(base, [{"gpc.Np": 300}, {"gpc.Np": -1}], processes=1, progress=False)
+    with pytest.raises(ConfigError, match="section.key"):
+        scenario_metrics(base.data, {"Np": 3})
+
+
+def test_j_load_ratio_is_model_mismatch():
+    """The controller stays designed for the configured plant; only the simulated one changes."""
+    c = cfg.load().with_overrides({"sim.J_load_ratio": 1.5})
+    assert simmod.simulated_plant(c).J_load == pytest.approx(1.5 * c.plant().J_load)
+    sc = simmod.build_scenario(c)
+    sc_nom = simmod.build_scenario(cfg.load())
+    np.testing.assert_array_equal(sc.coef, sc_nom.coef)
+    assert sc.mp[1] == pytest.approx(1.5 * sc_nom.mp[1])
+
+
+def test_unregistered_drive_is_a_config_error(monkeypatch):
+    import gpcdrive.sim.foc_sim  # noqa: F401  (registered; then removed for this test)
+
+    monkeypatch.delitem(simmod.DRIVES, "foc", raising=False)
+    with pytest.raises(ConfigError, match="sim.drive = 'foc' not available"):
+        simmod.simulate(cfg.load().with_overrides({"sim.drive": "foc"}))

@@ -71,6 +71,7 @@ class Field:
 
 def _num(kind: str = "float", **kw: Any) -> Callable[..., Field]:
     def make(default: Any, doc: str, unit: str = "", **more: Any) -> Field:
+        """A numeric :class:`Field` with the range preset of this maker."""
         return Field(kind, default, doc, unit, **{**kw, **more})
 
     return make
@@ -157,7 +158,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
     "pi": {
         "tuning": _choice("bandwidth", "PI tuning on the rigid-body model k_T/(J_total s)",
                           "bandwidth", "symmetric_optimum", "explicit"),
-        "bandwidth_hz": pos(5.0, "tuning = 'bandwidth': double closed-loop pole at "
+        "bandwidth_hz": pos(10.0, "tuning = 'bandwidth': double closed-loop pole at "
                             "-2 pi bandwidth_hz", "Hz", hi=1e6),
         "a": Field("float", 2.0, "tuning = 'symmetric_optimum': a (crossover 1/(a T_sigma), "
                    "T_i = a^2 T_sigma)", lo=1.0, lo_open=True, hi=1e6),

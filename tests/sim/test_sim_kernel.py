@@ -107,7 +107,7 @@ def test_first_order_current_loop_equals_exact_solution():
 def test_rk4_is_fourth_order(rng):
     """Open loop, random held inputs: error vs expm falls by ~2^4 per halved sub-step.
 
-    Starts twisted (theta != 0) so no stage sits exactly at theta = 0 (historically a zero-gap bug at theta = 0; see the next test).
+    Starts twisted (theta != 0); theta = 0 exactly is the next test.
     """
     p = cfg.load().plant()
     Ts = 1 / 400  # coarse period: omega_res h = 0.32 .. 0.04, far above rounding

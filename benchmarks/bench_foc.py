@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.metadata
 import os
 import sys
 import time
@@ -126,7 +127,11 @@ def main() -> None:
         t_stop = 0.1 if args.quick else 0.3
         mot_rows = [bench_motulator(mods, fs, t_stop) for fs in (8000.0, 3000.0)]
         mod = importlib.import_module("motulator")
-        mot_note = f"motulator {getattr(mod, '__version__', '?')} from {mod.__file__}"
+        try:
+            ver = importlib.metadata.version("motulator")
+        except importlib.metadata.PackageNotFoundError:
+            ver = "?"
+        mot_note = f"motulator {ver} from {os.path.dirname(mod.__file__)}"
     ours4 = next(r for r in rows if r["substeps"] == 4 and r["controller"] == "gpc")
     ratios = [{"motulator_fs_hz": r["fs_hz"],
                "ratio_gpcdrive_4substeps_over_motulator": ours4["steps_per_s"] / r["steps_per_s"]}

@@ -68,7 +68,8 @@ def _one_line_exit_2(result, needle):
     assert "Traceback" not in result.output
 
 
-@pytest.mark.parametrize("command", [["config", "show"], ["design", "--json"]])
+@pytest.mark.parametrize("command", [["config", "show"], ["design", "--json"],
+                                     ["simulate", "--json"], ["analyze", "--json"]])
 @pytest.mark.parametrize("override,needle", BAD_OVERRIDES)
 def test_bad_override(command, override, needle):
     r = CliRunner().invoke(cli, [*command, "--set", override])

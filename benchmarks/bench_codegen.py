@@ -128,78 +128,6 @@ def c_ns(exe: Path, n: int) -> float:
     return float(out.stdout.split()[0])
 
 
-# ---- float accuracy: why the increment form ----------------------------------------------
-F32 = np.float32
-
-
-def _f32_loop(form: str, rst, model, y0: float, w, noise, dist) -> np.ndarray:
-    """Closed loop with a float32 controller emulated in numpy scalars (plant in double).
-
-    ``increment``: the generated form (same operations in the same order as gpc.c, so it
-    must agree with the compiled float code bit for bit: checked in :func:`float_accuracy`).
-    ``direct``: the textbook RST recursion R Δu = g T w - S y with the raw S coefficients
-    (they cancel: S(1) = g T(1) ≈ 6e-4 while |S_i| ≈ 120). Limit inactive in this scenario.
-    """
-    dev = rst.deviation_form()
-    A, num = [float(a) for a in model.A], [float(b) for b in model.num]
-    yh, uh = [y0] * 64, [0.0] * 64
-    out = np.empty(w.size)
-    q = lambda a: [F32(x) for x in np.asarray(a, float)]  # noqa: E731
-    if form == "increment":
-        gT1, St, gTt, T, G = F32(dev["gT1"]), q(dev["St"]), q(dev["gTt"]), q(dev["T"][1:]), \
-            q(dev["Gamma"])
-        vh, ah = [F32(0)] * len(T), [F32(0)] * len(G)
-        dyh, dwh = [F32(0)] * (len(St) - 1), [F32(0)] * (len(gTt) - 1)
-        yp = wp = F32(y0)
-    else:
-        R, S, gT = q(rst.R[1:]), q(rst.S), q(rst.reference_gain * rst.T)
-        duh, yhc, whc = [F32(0)] * len(R), [F32(y0)] * len(S), [F32(y0)] * len(gT)
-    up = F32(0)
-    for t in range(w.size):
-        y = 0.0
-        for j in range(1, len(num)):
-            y += num[j] * uh[j - 1]
-        for i in range(1, len(A)):
-            y -= A[i] * yh[i - 1]
-        ym, wt = F32(y + float(noise[t])), F32(w[t])
-        if form == "increment":
-            dy, dw = ym - yp, wt - wp
-            v = gT1 * (wt - ym)
-            v -= St[0] * dy
-            for i in range(1, len(St)):
-                v -= St[i] * dyh[i - 1]
-            v += gTt[0] * dw
-            for i in range(1, len(gTt)):
-                v += gTt[i] * dwh[i - 1]
-            for i in range(len(T)):
-                v -= T[i] * vh[i]
-            for i in range(len(G)):
-                v -= G[i] * ah[i]
-            u = up + v
-            vh = [v] + vh[:-1]
-            ah = ([u - up] + ah[:-1]) if ah else ah
-            dyh = ([dy] + dyh[:-1]) if dyh else dyh
-            dwh = ([dw] + dwh[:-1]) if dwh else dwh
-            yp, wp = ym, wt
-        else:
-            yhc = [ym] + yhc[:-1]
-            whc = [wt] + whc[:-1]
-            du = F32(0)
-            for i in range(len(gT)):
-                du += gT[i] * whc[i]
-            for i in range(len(S)):
-                du -= S[i] * yhc[i]
-            for i in range(len(R)):
-                du -= R[i] * duh[i]
-            u = up + du
-            duh = [du] + duh[:-1]
-        up = u
-        yh = [y] + yh[:-1]
-        uh = [float(u) + float(dist[t])] + uh[:-1]
-        out[t] = float(u)
-    return out
-
-
 def float_accuracy(cc: str, work: Path) -> tuple[list[list[object]], dict[str, object]]:
     """Max |u_float - u_double| (A) in closed loop on the paper's designs, linear regime."""
     rows, res = [], {}
@@ -215,8 +143,8 @@ def float_accuracy(cc: str, work: Path) -> tuple[list[list[object]], dict[str, o
         ref, bound = verify.float_error_bound(rst, 8.0, rst.model, 40.0, w, noise, dist)
         exe = verify.build(generate_from_config(c, real="float"), work / f"acc_{fs}_{Np}", cc=cc)
         got = np.array(verify.run(exe, verify.plant_commands(rst.model, 40.0, w, noise, dist)))
-        inc = _f32_loop("increment", rst, rst.model, 40.0, w, noise, dist)
-        direct = _f32_loop("direct", rst, rst.model, 40.0, w, noise, dist)
+        inc = verify.float32_closed_loop(rst, 8.0, rst.model, 40.0, w, noise, dist, "increment")
+        direct = verify.float32_closed_loop(rst, 8.0, rst.model, 40.0, w, noise, dist, "direct")
         e_c = float(np.max(np.abs(got[:, 0] - ref[:, 0])))
         e_dir = float(np.max(np.abs(direct - ref[:, 0])))
         res[f"{fs}_{Np}"] = {

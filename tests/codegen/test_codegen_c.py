@@ -26,6 +26,7 @@ from gpcdrive.codegen.verify import (
     CC,
     CFLAGS,
     build,
+    float32_closed_loop,
     float_error_bound,
     plant_commands,
     python_closed_loop,
@@ -139,6 +140,38 @@ def test_float_closed_loop_within_rounding_bound(exes, name):
     ref, bound = float_error_bound(rst, I_MAX, rst.model, 40.0, w, noise, dist)
     got = np.array(run(exes[name, "float"], plant_commands(rst.model, 40.0, w, noise, dist)))
     assert np.max(np.abs(got[:, 0] - ref[:, 0])) <= bound
+
+
+@needs_cc
+@pytest.mark.parametrize("name", list(DESIGNS))
+def test_float_c_equals_independent_float32_evaluation(exes, name):
+    """The compiled float code is exactly IEEE binary32 evaluation of the recursion: numpy
+    float32 scalars doing the same operations give the same bits (saturating loop, no NaN)."""
+    rst = _config(name).design().rst
+    w, noise, dist = _closed_loop_inputs(name)
+    noise[~np.isfinite(noise)] = 0.0
+    got = np.array(run(exes[name, "float"], plant_commands(rst.model, 40.0, w, noise, dist)))
+    emu = float32_closed_loop(rst, I_MAX, rst.model, 40.0, w, noise, dist, "increment")
+    assert np.any(np.abs(emu) >= I_MAX)
+    np.testing.assert_array_equal(got[:, 0], emu)
+
+
+def test_float_direct_form_is_much_worse():
+    """Why the increment form: on the paper's design the textbook recursion R Δu = gTw - Sy
+    in float32 deviates > 100x more from the double controller (measured 550x-3200x,
+    benchmarks/results/codegen.md)."""
+    rst = _config("paper_Np150").design().rst
+    n = 1500
+    w = np.full(n, 40.0)
+    w[100:] = 41.0
+    noise = np.random.default_rng(5).normal(0.0, 0.01, n)
+    dist = np.zeros(n)
+    ref = python_closed_loop(rst, I_MAX, rst.model, 40.0, w, noise, dist)[:, 0]
+    assert np.max(np.abs(ref)) < I_MAX  # linear regime: the direct form has no limit here
+    inc = float32_closed_loop(rst, I_MAX, rst.model, 40.0, w, noise, dist, "increment")
+    direct = float32_closed_loop(rst, I_MAX, rst.model, 40.0, w, noise, dist, "direct")
+    e_inc, e_dir = np.max(np.abs(inc - ref)), np.max(np.abs(direct - ref))
+    assert 0.0 < e_inc and e_dir > 100.0 * e_inc
 
 
 @needs_cc

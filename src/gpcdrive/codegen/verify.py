@@ -228,6 +228,7 @@ def python_closed_loop(rst: RST, i_max: float, model: DiscreteModel, y0: float,
 
 
 U32 = 2.0**-24  # unit roundoff of IEEE-754 binary32
+F32 = np.float32
 
 
 def float_error_bound(rst: RST, i_max: float, model: DiscreteModel, y0: float, w: np.ndarray,
@@ -289,3 +290,76 @@ def float_error_bound(rst: RST, i_max: float, model: DiscreteModel, y0: float, w
              + l1(poly.mul(rst.S, model.A)) * U32 * y_max
              + l1(poly.mul(rst.reference_gain * rst.T, model.A)) * U32 * w_max)
     return out, bound
+
+
+def float32_closed_loop(rst: RST, i_max: float, model: DiscreteModel, y0: float,
+                        w: np.ndarray, noise: np.ndarray, dist: np.ndarray,
+                        form: str = "increment") -> np.ndarray:
+    """Outputs u of the harness's closed loop with a float32 controller emulated in numpy
+    scalars (plant in double); finite inputs only.
+
+    ``increment``: the generated form (same operations in the same order as gpc.c, so it
+    must agree with the compiled float code bit for bit), with the limitation network.
+    ``direct``: the textbook RST recursion R Δu = g T w - S y with the raw S coefficients
+    (they cancel: S(1) = g T(1) ≈ 6e-4 while |S_i| ≈ 120), no limit: for comparison only.
+    """
+    dev = rst.deviation_form()
+    A, num = [float(a) for a in model.A], [float(b) for b in model.num]
+    yh, uh = [y0] * 64, [0.0] * 64
+    out = np.empty(w.size)
+    q = lambda a: [F32(x) for x in np.asarray(a, float)]  # noqa: E731
+    if form == "increment":
+        gT1, St, gTt = F32(dev["gT1"]), q(dev["St"]), q(dev["gTt"])
+        T, G = q(dev["T"][1:]), q(dev["Gamma"])
+        vh, ah = [F32(0)] * len(T), [F32(0)] * len(G)
+        dyh, dwh = [F32(0)] * (len(St) - 1), [F32(0)] * (len(gTt) - 1)
+        yp = wp = F32(y0)
+    else:
+        R, S, gT = q(rst.R[1:]), q(rst.S), q(rst.reference_gain * rst.T)
+        duh, yhc, whc = [F32(0)] * len(R), [F32(y0)] * len(S), [F32(y0)] * len(gT)
+    up = F32(0)
+    hi, lo = F32(i_max), -F32(i_max)
+    for t in range(w.size):
+        y = 0.0
+        for j in range(1, len(num)):
+            y += num[j] * uh[j - 1]
+        for i in range(1, len(A)):
+            y -= A[i] * yh[i - 1]
+        ym, wt = F32(y + float(noise[t])), F32(w[t])
+        if form == "increment":
+            dy, dw = ym - yp, wt - wp
+            v = gT1 * (wt - ym)
+            v -= St[0] * dy
+            for i in range(1, len(St)):
+                v -= St[i] * dyh[i - 1]
+            v += gTt[0] * dw
+            for i in range(1, len(gTt)):
+                v += gTt[i] * dwh[i - 1]
+            for i in range(len(T)):
+                v -= T[i] * vh[i]
+            for i in range(len(G)):
+                v -= G[i] * ah[i]
+            u = up + v
+            u = hi if u > hi else (lo if u < lo else u)
+            vh = [v] + vh[:-1]
+            ah = ([u - up] + ah[:-1]) if ah else ah
+            dyh = ([dy] + dyh[:-1]) if dyh else dyh
+            dwh = ([dw] + dwh[:-1]) if dwh else dwh
+            yp, wp = ym, wt
+        else:
+            yhc = [ym] + yhc[:-1]
+            whc = [wt] + whc[:-1]
+            du = F32(0)
+            for i in range(len(gT)):
+                du += gT[i] * whc[i]
+            for i in range(len(S)):
+                du -= S[i] * yhc[i]
+            for i in range(len(R)):
+                du -= R[i] * duh[i]
+            u = up + du
+            duh = [du] + duh[:-1]
+        up = u
+        yh = [y] + yh[:-1]
+        uh = [float(u) + float(dist[t])] + uh[:-1]
+        out[t] = float(u)
+    return out

@@ -337,6 +337,39 @@ def stage_pi(c: Config) -> Stage:
     return st
 
 
+def stage_drive(c: Config) -> Stage:
+    """Fig. 2b: the GPC on the full IM + R-FOC drive vs the dead-time design model (eq. 5)."""
+    small = {"sim.w0": 40.0, "sim.steps": [[0.02, 41.0]], "sim.t_end": 0.8}
+    c_model = c.with_overrides({**small, "sim.drive": "two_mass"})
+    c_foc = c.with_overrides({**small, "sim.drive": "foc"})
+    d = c_model.design(warn_unstable=False)
+    r_m, r_f = simulate(c_model, d), simulate(c_foc, d)
+    m_m, m_f = run_metrics(r_m), run_metrics(r_f)
+    dev = float(np.max(np.abs(r_f.w_drive - r_m.w_drive)))
+    st = Stage(Section(
+        "Fig. 2b: GPC speed loop on the full induction-machine drive",
+        "Rotor-flux-oriented control with PI current and flux loops, averaged inverter "
+        "(U_DC = 565 V) with one period of PWM delay, current-model flux estimator; the speed "
+        "controller is the same design. Compared with the design model, where the current loop "
+        "is a pure dead time (eq. 5), for a small 40 → 41 rad/s step without active limits."))
+    _fig(st, "fig2b_foc_vs_design_model.png",
+         plot_step_responses({"IM + R-FOC drive": r_f, "design model (dead time)": r_m}))
+    st.section.tables.append(_metrics_table({"IM + R-FOC drive": m_f,
+                                             "design model (dead time)": m_m}))
+    ok = dev < 0.1 * 1.0
+    st.claims.append(Claim(
+        "Sec. II, eq. (5)", "with a current loop much faster than the speed loop, the inner "
+        "loop can be approximated by a dead time in the GPC synthesis", _verdict(ok),
+        f"max |speed difference| full drive vs design model = {dev:.4f} rad/s for a 1 rad/s "
+        f"step; settling {_f(m_f['settling_time_s'], ' s')} vs {_f(m_m['settling_time_s'], ' s')}",
+        "machine preset of docs/foc.md (assumed data giving k_T = 1.71 Nm/A); criterion: "
+        "deviation < 10 % of the step"))
+    st.summary = {"max_speed_deviation_rad_s": dev, "foc": _short(m_f), "design_model":
+                  _short(m_m), "peak_stator_current_A": m_f.get("peak_stator_current_A"),
+                  "flux_error": m_f.get("flux_error")}
+    return st
+
+
 def stage_units(c: Config) -> Stage:
     """Why the weights' units matter: the same λ, δ in SI, rpm and per-unit signals."""
     st = Stage(Section(
@@ -402,7 +435,8 @@ def _tuning_table(tab: Any, caption: str) -> Table:
 STAGES: list[tuple[str, Callable[[Config], Stage]]] = [
     ("plant", stage_plant), ("fig4", stage_sensitivity), ("fig6", stage_robustness),
     ("fig7", stage_backlash), ("fig8_9", stage_delta), ("trends", stage_trends),
-    ("table2", stage_timing), ("gpc_vs_pi", stage_pi), ("weight_units", stage_units)]
+    ("table2", stage_timing), ("gpc_vs_pi", stage_pi), ("drive", stage_drive),
+    ("weight_units", stage_units)]
 
 
 @dataclass

@@ -225,6 +225,10 @@ SCHEMA: dict[str, dict[str, Field]] = {
                                     lo=0.0, lo_open=True, hi=1.0),
         "zeta_min": Field("float", 0.1, "smallest damping ratio of the resonant pole pair",
                           lo=0.0, hi=1.0, hi_open=True),
+        "zeta_min_all_modes": Field("float", 0.1, "smallest damping ratio of every "
+                                    "oscillatory closed-loop pair, incl. the one near the "
+                                    "antiresonance (0: no bound)", lo=0.0, hi=1.0,
+                                    hi_open=True),
         "S_un_peak_db_max": Field("float", 50.0, "largest peak of S_un (eq. 21)", "dB"),
         "S_yn_peak_db_max": Field("float", 12.5, "largest peak of S_yn (eq. 22)", "dB"),
         "overshoot_pct_max": pos(10.0, "largest overshoot of either step", "%"),
@@ -237,7 +241,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "step_rad_s": Field("float", 10.0, "reference step from sim.w0, and back", "rad/s"),
         "hold_s": pos(0.3, "duration of each of the two steps", "s", hi=100.0),
         # search space
-        "Np_min": _int(20, "smallest prediction horizon", 1, 100_000, "samples"),
+        "Np_min": _int(10, "smallest prediction horizon", 1, 100_000, "samples"),
         "Np_max": _int(600, "largest prediction horizon", 1, 100_000, "samples"),
         "Nu_max": _int(4, "largest control horizon", 1, 100, "samples"),
         "lam_min": pos(1e-3, "smallest control weighting lambda", "A^-2"),

@@ -27,7 +27,8 @@ from gpcdrive.tune import (
 )
 
 GOOD = {"Np": 100, "Nu": 3, "lam": 1.0, "delta": 1.0, "tau": 0.97, "T_order": 2}
-NO_BOUNDS = dict(max_pole_magnitude=1.0, zeta_min=0.0, S_un_peak_db_max=None,
+NO_BOUNDS = dict(max_pole_magnitude=1.0, zeta_min=0.0, zeta_min_all_modes=0.0,
+                 S_un_peak_db_max=None,
                  S_yn_peak_db_max=None, overshoot_pct_max=None, settling_time_s_max=None)
 RATIOS = (0.5, 1.0, 1.5)
 
@@ -44,14 +45,15 @@ def problem(conf, **spec):
 
 
 def independent_analysis(cand, conf):
-    """max |z|, resonant damping, S_un / S_yn grid peaks over RATIOS, without the tuner."""
+    """max |z|, resonant damping, S_un / S_yn grid peaks, damping of every complex pair, over
+    RATIOS, without the tuner."""
     p, Ts = conf.plant(), conf.Ts
     des = design_gpc(discretize(p, Ts, 1),
                      GPCSettings(N_p=cand["Np"], N_u=cand["Nu"], lam=cand["lam"],
                                  delta=cand["delta"], tau=cand["tau"],
                                  T_order=cand["T_order"]), warn_unstable=False)
     R, S, T = des.rst.R, des.rst.S, des.T
-    mags, zetas, sun, syn = [], [], [], []
+    mags, zetas, sun, syn, zall = [], [], [], [], []
     f = np.geomspace(0.15, 1500.0, 256)  # the sensitivity grid: Nyquist/1e4 .. Nyquist
     z = np.exp(2j * np.pi * f * Ts)
     for r in RATIOS:
@@ -65,6 +67,7 @@ def independent_analysis(cand, conf):
         poles = np.roots(P)
         mags.append(np.max(np.abs(poles)))
         s = np.log(poles[poles.imag > 1e-9].astype(complex)) / Ts
+        zall.append(float(np.min(np.cos(np.angle(-s)))))  # zeta = cos of the angle to -Re
         zetas.append(float(-s[np.argmin(np.abs(s.imag / (2 * np.pi) - pr.resonance_hz))].real
                            / abs(s[np.argmin(np.abs(s.imag / (2 * np.pi) - pr.resonance_hz))])))
 
@@ -74,7 +77,7 @@ def independent_analysis(cand, conf):
         Pz = ev(P)
         sun.append(np.max(20 * np.log10(np.abs(ev(T) * ev(S) * ev(m.A) / Pz))))
         syn.append(np.max(20 * np.log10(np.abs(ev(T) * ev(R) * ev(dA) / Pz))))
-    return max(mags), min(zetas), max(sun), max(syn)
+    return max(mags), min(zetas), max(sun), max(syn), min(zall)
 
 
 def test_invalid_settings_rejected(conf):
@@ -85,7 +88,7 @@ def test_invalid_settings_rejected(conf):
 
 def test_paper_point_unstable_at_half_inertia(conf):
     # issue text: the paper's point loses stability at the low end of the range
-    mp, _, _, _ = independent_analysis(PAPER_OPERATING_POINT, conf)
+    mp, *_ = independent_analysis(PAPER_OPERATING_POINT, conf)
     assert mp > 1.0
     r = evaluate(PAPER_OPERATING_POINT, problem(conf))
     assert "unstable" in r["reasons"] and r["stage"] == "analysis"
@@ -98,12 +101,13 @@ def test_paper_point_unstable_at_half_inertia(conf):
     ("zeta_min", "damping", 1),
     ("S_un_peak_db_max", "noise_S_un", 2),
     ("S_yn_peak_db_max", "noise_S_yn", 3),
+    ("zeta_min_all_modes", "damping_all_modes", 4),
 ])
 def test_analysis_bounds(conf, key, reason, fig_index):
     value = independent_analysis(GOOD, conf)[fig_index]
     # pole magnitude is an upper bound, damping a lower bound, peaks upper bounds
-    lower_bound = key == "zeta_min"
-    eps = 1e-6 if key in ("max_pole_magnitude", "zeta_min") else 1e-3
+    lower_bound = key.startswith("zeta_min")
+    eps = 1e-6 if key in ("max_pole_magnitude", "zeta_min", "zeta_min_all_modes") else 1e-3
     violating = value + eps if lower_bound else value - eps
     meeting = value - eps if lower_bound else value + eps
     r_bad = evaluate(GOOD, problem(conf, **{key: violating}))

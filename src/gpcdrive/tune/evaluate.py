@@ -85,6 +85,7 @@ class TuneProblem:
         spec = TuneSpec(
             max_pole_magnitude=t["max_pole_magnitude"], zeta_min=t["zeta_min"],
             S_un_peak_db_max=t["S_un_peak_db_max"], S_yn_peak_db_max=t["S_yn_peak_db_max"],
+            zeta_min_all_modes=t["zeta_min_all_modes"],
             overshoot_pct_max=t["overshoot_pct_max"], settling_time_s_max=t["settling_time_s_max"],
             peak_shaft_torque_Nm_max=t["peak_shaft_torque_Nm_max"],
             peak_current_A_max=t["peak_current_A_max"])
@@ -171,6 +172,17 @@ def design_candidate(cand: dict[str, float | int], problem: TuneProblem) -> GPCD
                           warn_unstable=False)
 
 
+def min_mode_damping(poles: np.ndarray, Ts: float, im_tol: float = 1e-9) -> float:
+    """Smallest damping ratio ``-Re(s)/|s|`` (``s = ln(z)/Ts``) over every complex pole;
+    1.0 when no pole is complex (no oscillatory mode)."""
+    p = np.asarray(poles, dtype=complex)
+    p = p[p.imag > im_tol]
+    if p.size == 0:
+        return 1.0
+    s = np.log(p) / Ts
+    return float(np.min(-s.real / np.abs(s)))
+
+
 def pi_baseline_rst(problem: TuneProblem) -> RST:
     """The PI baseline of ``[pi]`` (tuned for the nominal plant) in RST form, for the analysis.
 
@@ -189,33 +201,41 @@ def analyse_design(des: GPCDesign | RST, problem: TuneProblem, refine_peaks: boo
                    ) -> dict[str, Any]:
     """Closed-loop poles, resonant-pair damping and noise-sensitivity peaks over the set.
 
-    Returns worst-case figures (``max_pole_magnitude_over_set``, ``min_damping_over_set``,
-    ``S_un_peak_db``, ``S_yn_peak_db``) and the per-case lists ``cases``, ``ratios``,
+    Returns worst-case figures (``max_pole_magnitude_over_set``, ``min_damping_over_set``
+    (resonant pair), ``min_damping_all_modes_over_set`` (every complex pair),
+    ``S_un_peak_db``, ``S_yn_peak_db``, and the high-frequency values at Nyquist
+    ``S_un_nyquist_db``, ``S_yn_nyquist_db``) and the per-case lists ``cases``, ``ratios``,
     ``max_pole_magnitude``, ``damping``. The peaks are the maxima on the ``n_freq`` grid, or
     with ``refine_peaks`` located more precisely between grid points
     (:meth:`SensitivityResult.peak`, ~10× slower; used by the verification).
     """
     cases = problem.linear_cases()
     rst = des.rst if isinstance(des, GPCDesign) else des
-    mags, zetas, sun, syn = [], [], [], []
+    mags, zetas, zall, sun, syn, nyq = [], [], [], [], [], []
     for case, model in zip(cases, problem.linear_models, strict=True):
         poles = rst.poles(model)
         mags.append(float(np.max(np.abs(poles))))
         # the pair whose damped frequency is nearest the real plant's resonance
         zetas.append(resonant_pole_damping(poles, problem.Ts, case.params.resonance_hz).zeta)
+        zall.append(min_mode_damping(poles, problem.Ts))
         sens = sensitivities(rst, model, problem.n_freq)
         for name, acc in (("S_un", sun), ("S_yn", syn)):
             acc.append(sens.peak(name)[0] if refine_peaks
                        else float(np.max(sens.magnitude_db(name))))
+        nyq.append((sens.nyquist_db("S_un"), sens.nyquist_db("S_yn")))
     return {
         "max_pole_magnitude_over_set": float(max(mags)),
         "min_damping_over_set": float(min(zetas)),
+        "min_damping_all_modes_over_set": float(min(zall)),
         "S_un_peak_db": float(max(sun)),
         "S_yn_peak_db": float(max(syn)),
+        "S_un_nyquist_db": float(max(n[0] for n in nyq)),
+        "S_yn_nyquist_db": float(max(n[1] for n in nyq)),
         "cases": [c.label for c in cases],
         "ratios": [c.ratio for c in cases],
         "max_pole_magnitude": [float(m) for m in mags],
         "damping": [float(z) for z in zetas],
+        "damping_all_modes": [float(z) for z in zall],
     }
 
 
@@ -284,6 +304,9 @@ def violation(fig: dict[str, Any], spec: TuneSpec) -> float:
     v += max(0.0, (mp - spec.max_pole_magnitude) / max(1.0 - spec.max_pole_magnitude, 1e-4))
     z = fig.get("min_damping_over_set", -math.inf)
     v += max(0.0, (spec.zeta_min - z) / max(spec.zeta_min, 1e-2))
+    if spec.zeta_min_all_modes > 0.0:
+        za = fig.get("min_damping_all_modes_over_set", -math.inf)
+        v += max(0.0, (spec.zeta_min_all_modes - za) / spec.zeta_min_all_modes)
     for key, bound in (("S_un_peak_db", spec.S_un_peak_db_max),
                        ("S_yn_peak_db", spec.S_yn_peak_db_max)):
         if bound is not None and key in fig:

@@ -28,6 +28,7 @@ import numpy as np
 from scipy.stats import qmc
 from tqdm import tqdm
 
+from gpcdrive.errors import ParameterError
 from gpcdrive.tune.evaluate import TuneProblem, design_candidate, evaluate, verify
 from gpcdrive.tune.spec import PAPER_OPERATING_POINT, PARAMETERS, REASONS, SearchSpace
 
@@ -375,8 +376,10 @@ def parameters_of(r: dict[str, Any]) -> dict[str, Any]:
 # ---- search + re-verification: the public entry point ----------------------------------------
 
 FIGURE_KEYS: tuple[str, ...] = (
-    "max_pole_magnitude_over_set", "min_damping_over_set", "overshoot_pct", "settling_time_s",
+    "max_pole_magnitude_over_set", "min_damping_over_set", "min_damping_all_modes_over_set",
+    "overshoot_pct", "settling_time_s",
     "peak_shaft_torque_Nm", "peak_current_A", "S_un_peak_db", "S_yn_peak_db",
+    "S_un_nyquist_db", "S_yn_nyquist_db",
 )
 """Worst-case figures reported for every returned design."""
 
@@ -397,9 +400,10 @@ def _summary(v: dict[str, Any], problem: TuneProblem) -> dict[str, Any]:
     out["verified"] = bool(v["meets_spec"])
     out["reasons"] = list(v["reasons"])
     out["per_case"] = {
-        "analysis": [{"case": c, "max_pole_magnitude": m, "damping": z}
-                     for c, m, z in zip(v["cases"], v["max_pole_magnitude"], v["damping"],
-                                        strict=True)],
+        "analysis": [{"case": c, "max_pole_magnitude": m, "damping": z,
+                      "damping_all_modes": za}
+                     for c, m, z, za in zip(v["cases"], v["max_pole_magnitude"], v["damping"],
+                                            v["damping_all_modes"], strict=True)],
         "simulation": v["sim_cases"],
     }
     return out
@@ -466,7 +470,11 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
         chosen = next((v for v in v_top if v["meets_spec"]), None)
         found = chosen is not None
         if chosen is None:  # nothing verified: report the least-violating candidate honestly
-            chosen = verify(ranked[0]["candidate"], problem, verify_points)
+            valid = [r for r in ranked if r["reasons"] != ["invalid_settings"]]
+            if not valid:
+                raise ParameterError("tune search space", "every candidate",
+                                     "at least one valid GPC setting (check Np_min >= Nu_max)")
+            chosen = verify(valid[0]["candidate"], problem, verify_points)
     finally:
         if own is not None:
             own.shutdown()

@@ -147,6 +147,7 @@ REASONS: tuple[str, ...] = (
     "unstable",
     "pole_margin",
     "damping",
+    "damping_all_modes",
     "noise_S_un",
     "noise_S_yn",
     "sim_unstable",
@@ -176,7 +177,14 @@ class TuneSpec:
     max_pole_magnitude : float
         Largest allowed closed-loop pole magnitude |z| (< 1: a stability margin).
     zeta_min : float
-        Smallest allowed damping ratio of the resonant closed-loop pole pair.
+        Smallest allowed damping ratio of the resonant closed-loop pole pair (the pair whose
+        damped frequency is nearest the real plant's resonance).
+    zeta_min_all_modes : float
+        Smallest allowed damping ratio of *every* oscillatory closed-loop pole pair. Fast
+        designs move the resonant pair away but leave a pair near the plant's antiresonance
+        zeros (the load-side mode, 15-26 Hz on kiel2010), lightly damped and nearly
+        invisible in the motor speed, but ringing in the load speed and the shaft torque;
+        this bound catches it. 0 disables it.
     S_un_peak_db_max, S_yn_peak_db_max : float or None
         Bounds of the peaks of the noise sensitivities S_un, S_yn (paper eqs. 21-22, dB).
     overshoot_pct_max : float or None
@@ -192,6 +200,7 @@ class TuneSpec:
 
     max_pole_magnitude: float = 0.999
     zeta_min: float = 0.1
+    zeta_min_all_modes: float = 0.1
     S_un_peak_db_max: float | None = 50.0
     S_yn_peak_db_max: float | None = 12.5
     overshoot_pct_max: float | None = 10.0
@@ -208,6 +217,10 @@ class TuneSpec:
         if z >= 1.0:
             raise ParameterError("tune.zeta_min", z, "a number in [0, 1)")
         object.__setattr__(self, "zeta_min", z)
+        za = check_nonnegative("tune.zeta_min_all_modes", self.zeta_min_all_modes)
+        if za >= 1.0:
+            raise ParameterError("tune.zeta_min_all_modes", za, "a number in [0, 1)")
+        object.__setattr__(self, "zeta_min_all_modes", za)
         for name in ("S_un_peak_db_max", "S_yn_peak_db_max"):
             v = getattr(self, name)
             if v is not None and not math.isfinite(float(v)):
@@ -232,6 +245,9 @@ class TuneSpec:
             out.append("pole_margin")
         if not fig["min_damping_over_set"] >= self.zeta_min:
             out.append("damping")
+        if self.zeta_min_all_modes > 0.0 and \
+                not fig["min_damping_all_modes_over_set"] >= self.zeta_min_all_modes:
+            out.append("damping_all_modes")
         if self.S_un_peak_db_max is not None and not fig["S_un_peak_db"] <= self.S_un_peak_db_max:
             out.append("noise_S_un")
         if self.S_yn_peak_db_max is not None and not fig["S_yn_peak_db"] <= self.S_yn_peak_db_max:
@@ -284,7 +300,7 @@ class SearchSpace:
         Largest T-filter order n; n ranges over 0..T_order_max.
     """
 
-    Np_min: int = 20
+    Np_min: int = 10
     Np_max: int = 600
     Nu_max: int = 4
     lam_min: float = 1e-3

@@ -9,7 +9,8 @@ jobs, which distorts wall time — wall-clock rates are listed as well).
 * gpcdrive: ``run_foc`` (numba, compiled before timing), best of ``repeat`` runs of
   ``t_sim`` simulated seconds, for several RK4 sub-step counts; the accuracy column is the
   largest motor-speed deviation from a 128-sub-step run of the same scenario (rad/s), so speed
-  and accuracy are read off the same row.
+  and accuracy are read off the same row. Averaged inverter, and one row with
+  carrier-comparison PWM (7 switching segments per period, each with its own RK4 steps).
 * motulator (solve_ivp per control period, pure Python; ``pip install motulator``, or
   ``--motulator-path`` to a ``pip install --target`` folder): its own current-vector control
   with PI speed control, the same machine (inverse-Γ parameters of the 5.5 kW preset) and
@@ -59,8 +60,9 @@ def _steps_profile(t_sim: float) -> list[str]:
 
 
 def bench_gpcdrive(t_sim: float, repeat: int, substeps: list[int],
-                   controller: str = "gpc") -> list[dict[str, float]]:
-    base = cfg.load(overrides=[*SCENARIO, *_steps_profile(t_sim), f"sim.controller={controller}"])
+                   controller: str = "gpc", pwm: str = "averaged") -> list[dict[str, float]]:
+    base = cfg.load(overrides=[*SCENARIO, *_steps_profile(t_sim), f"sim.controller={controller}",
+                               f"drive.pwm='{pwm}'"])
     ref_sc = build_foc_scenario(base.with_overrides({"sim.substeps": 128}))
     ref = ref_sc.run()
     rows = []
@@ -69,7 +71,8 @@ def bench_gpcdrive(t_sim: float, repeat: int, substeps: list[int],
         out = sc.run()  # compiles on the first call (cached afterwards)
         t, wall = best_cpu(sc.run, repeat)
         err = float(np.max(np.abs(out[fk.O_W_DRIVE] - ref[fk.O_W_DRIVE])))
-        rows.append({"controller": controller, "substeps": n, "control_steps": sc.n_steps,
+        rows.append({"controller": controller, "pwm": pwm, "substeps": n,
+                     "control_steps": sc.n_steps,
                      "cpu_seconds": t, "wall_seconds": wall, "steps_per_s": sc.n_steps / t,
                      "steps_per_s_wall": sc.n_steps / wall,
                      "us_per_step": t / sc.n_steps * 1e6, "max_speed_error_rad_s": err})
@@ -119,6 +122,7 @@ def main() -> None:
     repeat = 3 if args.quick else 5
     rows = bench_gpcdrive(t_sim, repeat, [1, 2, 4, 10])
     rows += bench_gpcdrive(t_sim, repeat, [4], controller="pi")
+    rows += bench_gpcdrive(t_sim, repeat, [4], pwm="carrier")
 
     mods = _import_motulator(args.motulator_path)
     mot_rows: list[dict[str, float]] = []
@@ -132,7 +136,8 @@ def main() -> None:
         except importlib.metadata.PackageNotFoundError:
             ver = "?"
         mot_note = f"motulator {ver} from {os.path.dirname(mod.__file__)}"
-    ours4 = next(r for r in rows if r["substeps"] == 4 and r["controller"] == "gpc")
+    ours4 = next(r for r in rows if r["substeps"] == 4 and r["controller"] == "gpc"
+                 and r["pwm"] == "averaged")
     ratios = [{"motulator_fs_hz": r["fs_hz"],
                "ratio_gpcdrive_4substeps_over_motulator": ours4["steps_per_s"] / r["steps_per_s"]}
               for r in mot_rows]
@@ -140,9 +145,9 @@ def main() -> None:
     write("foc", {"gpcdrive": rows, "motulator": mot_rows, "motulator_note": mot_note,
                   "ratios": ratios, "target_steps_per_s": 300000, "t_sim_s": t_sim}, [
         (f"Full FOC drive at 3 kHz, one core, {t_sim:g} s simulated (best of {repeat})",
-         ["controller", "RK4 sub-steps", "control steps per CPU-s", "CPU us/step",
+         ["controller", "inverter", "RK4 sub-steps", "control steps per CPU-s", "CPU us/step",
           "steps per wall-s", "max |w - w_128| rad/s"],
-         [[r["controller"], r["substeps"], r["steps_per_s"], r["us_per_step"],
+         [[r["controller"], r["pwm"], r["substeps"], r["steps_per_s"], r["us_per_step"],
            r["steps_per_s_wall"], r["max_speed_error_rad_s"]] for r in rows]),
         (f"motulator, same machine and two-mass mechanics ({mot_note})",
          ["fs Hz", "control steps per CPU-s", "gpcdrive (4 sub-steps, 3 kHz) / motulator"],

@@ -190,6 +190,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "flux_bandwidth_hz": pos(5.0, "double closed-loop pole -2 pi f of the I-P flux loop",
                                  "Hz"),
         "pwm_delay": _int(1, "PWM update / sampling delay of the inverter", 0, 4, "periods"),
+        "pwm": _choice("averaged", "inverter model: averaged VSI (voltage vector held over the "
+                       "period) or carrier-comparison PWM (7 switching segments per period, "
+                       "switching frequency = control.fs)", "averaged", "carrier"),
         "delay_compensation": Field("bool", True, "advance the inverse-Park angle by "
                                     "(pwm_delay + 1/2) w_s Ts"),
         "decoupling": Field("bool", True, "feed forward cross-coupling and back-EMF voltages"),

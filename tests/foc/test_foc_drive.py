@@ -118,3 +118,14 @@ def test_pi_speed_controller_and_sensor_models():
     assert np.all(np.isfinite(r1.w_drive))
     assert r1.metrics()["stable"]
     assert np.std(r1.w_meas - r1.w_drive) > 0.01  # the sensor model is active
+
+
+def test_foc_metrics_survive_npz_round_trip(tmp_path):
+    from gpcdrive.sim.foc_sim import foc_metrics
+    from gpcdrive.sim.result import SimulationResult
+
+    r = simulate_foc(cfg.load(overrides=["sim.t_end=0.05", "sim.steps=[[0.01, 41.0]]"]))
+    back = SimulationResult.from_npz(r.to_npz(tmp_path / "foc.npz"))
+    m, m_back = r.metrics(), foc_metrics(back)
+    for key in ("peak_stator_current_A", "flux_error", "flux_error_rms", "k_T_design"):
+        assert m_back[key] == pytest.approx(m[key], rel=1e-15)

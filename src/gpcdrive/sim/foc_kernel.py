@@ -9,7 +9,8 @@ Timing of one control period k (sampling instant t_k = k T_s)::
     R-FOC: Park, flux PI → i_sd*, q-limit; speed controller → i_sq*; current PI → u_αβ*(k)
     inverter: u_αβ*(k) is applied during [t_{k+n}, t_{k+n+1}) (n = PWM delay, default 1),
               averaged VSI: the voltage vector is constant over a period and limited to U_DC/√3
-              by the current controller (its anti-windup sees the limited value)
+              by the current controller (its anti-windup sees the limited value); or
+              carrier-comparison PWM: 7 switching segments per period, same volt-seconds
     plant: ``n_sub`` RK4 sub-steps of the joint state [ω_drive, ω_load, twist, i_α, i_β, ψ_α,
            ψ_β, φ_drive] over [t_k, t_{k+1}) with the applied voltage and load torque held.
 
@@ -59,8 +60,9 @@ X_ELEC = X_IA  # offset of [i_α, i_β, ψ_α, ψ_β]
 
 # speed-controller kinds: CTL_GPC (RST kernel rst_step), CTL_PI (gpcdrive.control.pi), or
 CTL_EXTERNAL = 2  # i_sq* given as an array (current-loop tests)
-__all__ = ["CTL_EXTERNAL", "CTL_GPC", "CTL_PI", "N_OUT", "N_X", "OUT_NAMES", "drive_period",
-           "drive_rk4", "joint_deriv", "joint_deriv_array", "run_foc"]
+__all__ = ["CTL_EXTERNAL", "CTL_GPC", "CTL_PI", "N_OUT", "N_X", "OUT_NAMES", "carrier_period",
+           "drive_period", "drive_rk4", "joint_deriv", "joint_deriv_array", "run_foc",
+           "svpwm_segments"]
 
 # columns of the output array
 (O_W_DRIVE, O_W_LOAD, O_TWIST, O_M_SHAFT, O_M_MOTOR, O_M_LOAD, O_W_MEAS, O_W_REF, O_IQ_REF,
@@ -163,9 +165,72 @@ def drive_rk4(x, u_a, u_b, M_load, ip, mp, h):
     drive_period(x, u_a, u_b, M_load, ip, mp, h, 1)
 
 
+SQRT3 = math.sqrt(3.0)
+N_SEG = 7  # segments of one symmetric carrier period (000 | 3 edges | 111 | 3 edges | 000)
+
+
+@njit(cache=True)
+def svpwm_segments(u_a, u_b, U_dc, Ts, seg_t, seg_ua, seg_ub):
+    """Carrier-comparison PWM of one period for the reference u_αβ (V): duty cycles by min-max
+    zero-sequence injection (equivalent to SVPWM), one symmetric (centre-aligned) carrier period
+    of length Ts (s) starting at its peak: phase x conducts during [(1 - d_x) Ts/2,
+    (1 + d_x) Ts/2]. Writes the 7 segment durations (s) and their voltage vectors (V); returns
+    their count (7). The volt-seconds equal u_αβ Ts inside the linear range |u| <= U_dc/√3
+    (duty cycles are clipped to [0, 1] outside it)."""
+    # phase references (inverse Clarke) and min-max injection
+    va = u_a
+    vb = -0.5 * u_a + 0.5 * SQRT3 * u_b
+    vc = -0.5 * u_a - 0.5 * SQRT3 * u_b
+    vmax = max(va, max(vb, vc))
+    vmin = min(va, min(vb, vc))
+    v0 = -0.5 * (vmax + vmin)
+    t_on = np.empty(3)
+    for j, v in enumerate((va, vb, vc)):
+        d = 0.5 + (v + v0) / U_dc
+        d = min(1.0, max(0.0, d))
+        t_on[j] = 0.5 * (1.0 - d) * Ts
+    order = np.argsort(t_on)
+    edges = np.empty(N_SEG + 1)
+    edges[0] = 0.0
+    for j in range(3):
+        edges[1 + j] = t_on[order[j]]
+        edges[N_SEG - 1 - j] = Ts - t_on[order[j]]
+    edges[N_SEG] = Ts
+    for j in range(N_SEG):
+        t0 = edges[j]
+        t1 = edges[j + 1]
+        seg_t[j] = t1 - t0
+        tm = 0.5 * (t0 + t1)
+        sa = 1.0 if t_on[0] <= tm < Ts - t_on[0] else 0.0
+        sb = 1.0 if t_on[1] <= tm < Ts - t_on[1] else 0.0
+        sc = 1.0 if t_on[2] <= tm < Ts - t_on[2] else 0.0
+        seg_ua[j] = U_dc * (2.0 * sa - sb - sc) / 3.0
+        seg_ub[j] = U_dc * (sb - sc) / SQRT3
+    return N_SEG
+
+
+@njit(cache=True)
+def carrier_period(x, u_a, u_b, U_dc, M_load, ip, mp, Ts, n_sub, seg_t, seg_ua, seg_ub):
+    """One control period with carrier-comparison PWM: each of the 7 switching segments is
+    integrated with ceil(n_sub · duration / Ts) RK4 steps; returns the peak |i_s| (A)."""
+    n = svpwm_segments(u_a, u_b, U_dc, Ts, seg_t, seg_ua, seg_ub)
+    i_pk = 0.0
+    for j in range(n):
+        tau = seg_t[j]
+        if tau <= 0.0:
+            continue
+        m = int(math.ceil(n_sub * tau / Ts - 1e-12))
+        if m < 1:
+            m = 1
+        pk = drive_period(x, seg_ua[j], seg_ub[j], M_load, ip, mp, tau / m, m)
+        if pk > i_pk:
+            i_pk = pk
+    return i_pk
+
+
 @njit(cache=True)
 def run_foc(n_steps, n_sub, x, mp, ip, fp, fs, kind, coef, cstate, sp, ss, rng, ref_k, ref_v,
-            w0, load_k, load_v, M_load0, iq_ext, u_buf, out):
+            w0, load_k, load_v, M_load0, iq_ext, u_buf, U_dc, carrier, out):
     """Simulate ``n_steps`` control periods in place; fills ``out[N_OUT, n_steps]``.
 
     ``x`` (N_X) joint plant state, ``fs`` FOC state, ``cstate`` speed-controller state,
@@ -174,12 +239,17 @@ def run_foc(n_steps, n_sub, x, mp, ip, fp, fs, kind, coef, cstate, sp, ss, rng, 
     (i_sq* = ``iq_ext[k]``, limited; for current-loop tests). Reference and load torque are
     piecewise-constant profiles (``profile_value``). ``u_buf`` (n_delay, 2): voltages computed
     but not yet applied, oldest first; n_delay = 0 (a (0, 2) array): applied at once.
+    ``carrier``: False — averaged inverter (voltage vector held over the period); True —
+    carrier-comparison PWM with DC-link voltage ``U_dc`` (V), see :func:`carrier_period`.
     """
     Ts = fp[f.FP_TS]
     h = Ts / n_sub
     nd = u_buf.shape[0]
     head = 0
     u_new = np.zeros(2)
+    seg_t = np.zeros(N_SEG)
+    seg_ua = np.zeros(N_SEG)
+    seg_ub = np.zeros(N_SEG)
     for k in range(n_steps):
         w_ref = profile_value(ref_k, ref_v, w0, k)
         ml = profile_value(load_k, load_v, M_load0, k)
@@ -236,7 +306,11 @@ def run_foc(n_steps, n_sub, x, mp, ip, fp, fs, kind, coef, cstate, sp, ss, rng, 
             u_a = u_new[0]
             u_b = u_new[1]
         # ---- plant over [t_k, t_{k+1})
-        out[O_I_S_PEAK, k] = drive_period(x, u_a, u_b, ml, ip, mp, h, n_sub)
+        if carrier:
+            out[O_I_S_PEAK, k] = carrier_period(x, u_a, u_b, U_dc, ml, ip, mp, Ts, n_sub,
+                                                seg_t, seg_ua, seg_ub)
+        else:
+            out[O_I_S_PEAK, k] = drive_period(x, u_a, u_b, ml, ip, mp, h, n_sub)
     # leave the buffer oldest-first for a continuation call
     if nd > 1 and head != 0:
         tmp = u_buf.copy()

@@ -122,6 +122,8 @@ class FOCScenario:
     M_load0: float
     iq_ext: np.ndarray
     u_buf: np.ndarray
+    U_dc: float
+    carrier: bool
     config: Config
 
     def kernel_args(self) -> tuple[Any, ...]:
@@ -129,7 +131,8 @@ class FOCScenario:
         return (self.n_steps, self.substeps, self.x0.copy(), self.mp, self.ip, self.fp,
                 self.fs.copy(), self.kind, self.coef, self.cstate.copy(), self.sp,
                 self.ss.copy(), self.rng.copy(), self.ref_k, self.ref_v, self.w0, self.load_k,
-                self.load_v, self.M_load0, self.iq_ext, self.u_buf.copy())
+                self.load_v, self.M_load0, self.iq_ext, self.u_buf.copy(), self.U_dc,
+                self.carrier)
 
     def run(self) -> np.ndarray:
         """Run the kernel; returns the signal array ``(N_OUT, n_steps)``."""
@@ -224,7 +227,7 @@ def build_foc_scenario(config: Config, design: GPCDesign | None = None,
     sensor_init(sp, ss, 0.0, w0)
     return FOCScenario(n, n_sub, Ts, x0, mp, m.pack(), fp, fs, kind, coef, cstate, sp, ss,
                        new_rng(s["seed"]), ref_k, ref_v, w0, load_k, load_v, M_load0, iq,
-                       u_buf, dc)
+                       u_buf, st.U_dc, dc["drive"]["pwm"] == "carrier", dc)
 
 
 def flux_error(t: np.ndarray, psi: np.ndarray, psi_ref: float,
@@ -260,20 +263,25 @@ def simulate_foc(config: Config, design: GPCDesign | None = None) -> SimulationR
         **{k: sig[k] for k in core})
 
 
+def foc_metrics(result: SimulationResult) -> dict[str, Any]:
+    """The FOC-only metrics of a result holding ``extra["i_s_peak"]`` and ``extra["psi_R"]``
+    (e.g. one read back with ``SimulationResult.from_npz``): ``peak_stator_current_A`` (max
+    |i_s| over all RK4 sub-steps), ``flux_error`` / ``flux_error_rms`` / ``t_magnetised_s``
+    (see :func:`flux_error`) and ``k_T_design`` (Nm/A)."""
+    drive = result.config.get("drive", {})
+    m: dict[str, Any] = {"peak_stator_current_A": float(np.max(result.extra["i_s_peak"]))}
+    m.update(flux_error(result.t, np.asarray(result.extra["psi_R"]),
+                        drive.get("psi_ref", 0.6), drive.get("start_magnetised", True)))
+    m["k_T_design"] = result.config.get("plant", {}).get("k_T")
+    return m
+
+
 class FOCResult(SimulationResult):
-    """:class:`SimulationResult` of the FOC drive; metrics add ``peak_stator_current_A``
-    (max |i_s| over all RK4 sub-steps), ``flux_error`` / ``flux_error_rms`` (Vs, see
-    :func:`flux_error`), ``t_magnetised_s`` and ``k_T_design`` (Nm/A)."""
+    """:class:`SimulationResult` of the FOC drive; :meth:`metrics` adds :func:`foc_metrics`."""
 
     def metrics(self) -> dict[str, Any]:
         """Metrics of :func:`~gpcdrive.analysis.metrics.run_metrics` plus the FOC ones."""
-        m = super().metrics()
-        drive = self.config.get("drive", {})
-        m["peak_stator_current_A"] = float(np.max(self.extra["i_s_peak"]))
-        m.update(flux_error(self.t, self.extra["psi_R"], drive.get("psi_ref", 0.6),
-                            drive.get("start_magnetised", True)))
-        m["k_T_design"] = self.config.get("plant", {}).get("k_T")
-        return m
+        return {**super().metrics(), **foc_metrics(self)}
 
 
 DRIVES["foc"] = simulate_foc

@@ -147,7 +147,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "current_bandwidth_hz": pos(500.0, "bandwidth of the first-order current loop", "Hz"),
         "load_steps": Field("pairs", [], "load-torque steps [[t_s, M_load_Nm], ...]"),
         "noise_std_rad_s": nonneg(0.0, "white noise on the measured motor speed", "rad/s"),
-        "encoder_lines": _int(0, "encoder lines per revolution (0: ideal speed sensor)",
+        "encoder_lines": _int(0, "encoder counts per revolution as the counter sees them (4x "
+                              "the lines for x4 quadrature; 0: ideal speed sensor)",
                               0, 10_000_000),
         "seed": _int(0, "noise seed", 0, 2**32 - 1),
         "J_load_ratio": pos(1.0, "simulated J_load / configured J_load (the controller is "

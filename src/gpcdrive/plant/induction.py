@@ -8,7 +8,7 @@ circuit, which is what the terminal behaviour depends on:
 
     L_σ = σ L_s = L_s - L_m²/L_r      total leakage inductance (H)
     k_r = L_m / L_r                   rotor coupling factor (-)
-    R_σ = R_s + k_r² R_r              stator-side total resistance (H)
+    R_σ = R_s + k_r² R_r              stator-side total resistance (Ω)
     τ_r = L_r / R_r                   rotor time constant (s)
 
 The state is the stator current ``i_s`` and the rotor flux linkage ``ψ_r`` of the T-circuit

@@ -156,3 +156,15 @@ def test_unregistered_drive_is_a_config_error(monkeypatch):
     monkeypatch.delitem(simmod.DRIVES, "foc", raising=False)
     with pytest.raises(ConfigError, match="sim.drive = 'foc' not available"):
         simmod.simulate(cfg.load().with_overrides({"sim.drive": "foc"}))
+
+
+def test_batch_checks_combinations_not_single_keys():
+    base = cfg.load()  # reference steps at 0.01 and 0.15 s
+    # t_end = 0.1 alone would clash with the base steps; together with its own steps it is fine
+    rows = run_batch(base, [{"sim.t_end": 0.1, "sim.steps": [[0.05, 41.0]]}], processes=1,
+                     progress=False)
+    assert rows[0]["sim.t_end"] == 0.1
+    # a bad combination in the middle (not caught by the fast pre-check) raises from the pool
+    with pytest.raises(ConfigError, match="after sim.t_end"):
+        run_batch(base, [{"gpc.Np": 300}, {"sim.t_end": 0.1}, {"gpc.Np": 400}],
+                  processes=2, progress=False)

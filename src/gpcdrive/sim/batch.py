@@ -24,7 +24,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from gpcdrive.config import Config, merge, validate
+from gpcdrive.config import SCHEMA, Config, check_value, merge, validate
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.errors import ConfigError
 from gpcdrive.sim.simulate import simulate
@@ -107,6 +107,25 @@ def _warm_up(base: Config) -> None:
             pass  # the real runs will report it
 
 
+def precheck(base: Config, scen: list[dict[str, Any]]) -> None:
+    """Fail fast on bad input: every distinct (key, value) checked against its field, and the
+    first and last scenario validated whole. (Each worker validates its scenario fully again,
+    so a bad combination still raises ConfigError, from the pool.)"""
+    seen: set[str] = set()
+    for o in scen:
+        for k, v in o.items():
+            tag = json.dumps([k, v], sort_keys=True, default=str)
+            if tag in seen:
+                continue
+            seen.add(tag)
+            sec, _, key = str(k).partition(".")
+            if sec not in SCHEMA or key not in SCHEMA[sec]:
+                scenario_config(base.data, {k: v})  # raises the standard unknown-key error
+            check_value(str(k), v, SCHEMA[sec][key])
+    for o in scen[:1] + scen[-1:]:
+        scenario_config(base.data, o)
+
+
 def run_batch(base: Config, overrides: Iterable[Mapping[str, Any]],
               processes: int | None = None, progress: bool = True,
               keep_steps: bool = True) -> list[dict[str, Any]]:
@@ -126,8 +145,7 @@ def run_batch(base: Config, overrides: Iterable[Mapping[str, Any]],
         Keep the per-step metric lists (``steps``) in the rows.
     """
     scen = [dict(o) for o in overrides]
-    for o in scen:  # bad input fails here, before any work
-        scenario_config(base.data, o)
+    precheck(base, scen)
     n_proc = (os.cpu_count() or 1) if processes is None else int(processes)
     if n_proc < 1:
         raise ConfigError(f"processes = {processes!r} is invalid: allowed an integer >= 1")

@@ -58,8 +58,9 @@ def _text(s: dict[str, Any]) -> str:
     for name, v in (("tuned", s), ("paper", s["paper_operating_point"]),
                     ("PI", s["pi_baseline"])):
         lines.append(
-            f"{name:<10} max|z| {v['max_pole_magnitude_over_set']:.6f}, zeta_min "
-            f"{v['min_damping_over_set']:.4f}, overshoot {v['overshoot_pct']:.3g} %, settling "
+            f"{name:<10} max|z| {v['max_pole_magnitude_over_set']:.6f}, zeta res/all "
+            f"{v['min_damping_over_set']:.3f}/{v['min_damping_all_modes_over_set']:.3f}, "
+            f"overshoot {v['overshoot_pct']:.3g} %, settling "
             f"{v['settling_time_s'] * 1e3:.4g} ms, M_shaft {v['peak_shaft_torque_Nm']:.4g} Nm, "
             f"S_un {v['S_un_peak_db']:.3g} dB -> {'meets' if v['verified'] else 'fails'} spec")
     lines.append(f"pareto     {s['pareto_size']} members, {len(s['pareto'])} re-verified")
@@ -108,7 +109,7 @@ def _write_outputs(out: Any, s: dict[str, Any], problem: TuneProblem, c: Any) ->
                                      "pi": None}, s["verify_ratio_points"])
     summaries = {"tuned": s, "paper": s["paper_operating_point"], "pi": s["pi_baseline"]}
     files = {
-        "pareto.png": tr.figure_png(tr.plot_pareto(s["pareto_all"], summaries)),
+        "pareto.png": tr.figure_png(tr.plot_pareto(s["pareto_all"], summaries, s["pareto"])),
         "robustness.png": tr.figure_png(tr.plot_robustness(summaries)),
         "responses.png": tr.figure_png(tr.plot_runs(runs)),
         "pareto.csv": _candidates_csv(s["pareto_all"]),

@@ -27,11 +27,14 @@ def _finite(x: Any) -> bool:
 
 
 def plot_pareto(pareto_all: Sequence[Mapping[str, Any]],
-                marks: Mapping[str, Mapping[str, Any]]) -> Figure:
+                marks: Mapping[str, Mapping[str, Any]],
+                verified: Sequence[Mapping[str, Any]] = ()) -> Figure:
     """Pareto set: worst-case settling time vs robustness margin 1 - max|z|, colour = S_un peak.
 
-    ``marks``: name → summary with the same keys (e.g. the chosen design, the paper's point,
-    the PI baseline), drawn as labelled markers where their figures are finite.
+    ``pareto_all`` holds the search's figures (coarse ratio grid); ``verified`` the re-verified
+    members (dense grid, black rings); ``marks``: name → summary with the same keys (e.g. the
+    chosen design, the paper's point, the PI baseline), drawn as labelled stars where their
+    figures are finite (verified figures).
     """
     fig = Figure(figsize=(7.0, 4.6))
     ax = fig.subplots()
@@ -39,8 +42,13 @@ def plot_pareto(pareto_all: Sequence[Mapping[str, Any]],
         st = np.array([p["settling_time_s"] for p in pareto_all], float)
         mg = 1.0 - np.array([p["max_pole_magnitude_over_set"] for p in pareto_all], float)
         nz = np.array([p["S_un_peak_db"] for p in pareto_all], float)
-        sc = ax.scatter(st * 1e3, mg, c=nz, cmap="viridis", s=28, label="Pareto set")
+        sc = ax.scatter(st * 1e3, mg, c=nz, cmap="viridis", s=28,
+                        label="Pareto set (search grid)")
         fig.colorbar(sc, ax=ax, label="worst-case S_un peak (dB, A per rad/s)")
+    if verified:
+        ax.scatter([v["settling_time_s"] * 1e3 for v in verified],
+                   [1.0 - v["max_pole_magnitude_over_set"] for v in verified], s=70,
+                   facecolors="none", edgecolors="k", label="re-verified (dense grid)")
     for name, m in marks.items():
         s, p = m.get("settling_time_s"), m.get("max_pole_magnitude_over_set")
         label = LABELS.get(name, name)
@@ -74,12 +82,13 @@ def plot_robustness(summaries: Mapping[str, Mapping[str, Any]]) -> Figure:
         a1.plot(x, [r["max_pole_magnitude"] for r in rows], "o-", color=c,
                 label=LABELS.get(name, name))
         a2.plot(x, [r["damping"] for r in rows], "o-", color=c)
+        a2.plot(x, [r["damping_all_modes"] for r in rows], "s--", color=c, mfc="none")
     a1.axhline(1.0, color="k", lw=0.8)
     a1.set_ylabel("max |z| of the closed loop")
     a1.legend(fontsize=8)
     a1.grid(alpha=0.3)
     a2.axhline(0.0, color="k", lw=0.8)
-    a2.set_ylabel("damping ratio of the\nresonant pole pair")
+    a2.set_ylabel("damping ratio: resonant pair (o-),\nleast damped pair (s--)")
     a2.set_xlabel("J_load,real / J_load,nominal")
     a2.grid(alpha=0.3)
     a1.set_title("Robustness over the load-inertia range (controllers designed for ratio 1)")
@@ -122,8 +131,11 @@ def plot_runs(runs: Mapping[str, Mapping[str, Any]]) -> Figure:
 _FIG_ROWS = [
     ("max_pole_magnitude_over_set", "max |z| over the set", ""),
     ("min_damping_over_set", "min damping of the resonant pair", ""),
+    ("min_damping_all_modes_over_set", "min damping of every oscillatory pair", ""),
     ("S_un_peak_db", "worst S_un peak", "dB"),
     ("S_yn_peak_db", "worst S_yn peak", "dB"),
+    ("S_un_nyquist_db", "worst S_un at Nyquist", "dB"),
+    ("S_yn_nyquist_db", "worst S_yn at Nyquist", "dB"),
     ("overshoot_pct", "worst overshoot", "%"),
     ("settling_time_s", "worst 2 % settling time", "s"),
     ("peak_shaft_torque_Nm", "worst peak |shaft torque|", "Nm"),
@@ -242,7 +254,8 @@ def render_report(summary: Mapping[str, Any], runs: Mapping[str, Mapping[str, An
         Section("Pareto set",
                 f"{summary['pareto_size']} non-dominated feasible candidates over "
                 f"{', '.join(summary['pareto_keys'])} (all minimised).",
-                {"Pareto set": figure_png(plot_pareto(summary["pareto_all"], summaries))},
+                {"Pareto set": figure_png(plot_pareto(summary["pareto_all"], summaries,
+                                                      summary["pareto"]))},
                 [Table(["settings", "max |z|", "min damping", "settling (s)",
                         "S_un peak (dB)", "verified"],
                        [[_settings_text(p["settings"]), p["max_pole_magnitude_over_set"],

@@ -29,7 +29,7 @@ from scipy.stats import qmc
 from tqdm import tqdm
 
 from gpcdrive.errors import ParameterError
-from gpcdrive.tune.evaluate import TuneProblem, design_candidate, evaluate, verify
+from gpcdrive.tune.evaluate import TuneProblem, design_candidate, evaluate, objective, verify
 from gpcdrive.tune.spec import PAPER_OPERATING_POINT, PARAMETERS, REASONS, SearchSpace
 
 PARETO_KEYS: tuple[str, ...] = ("settling_time_s", "max_pole_magnitude_over_set", "S_un_peak_db")
@@ -427,15 +427,18 @@ def _verify_all(items: Sequence[dict[str, Any] | None], problem: TuneProblem, po
 def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
          n_starts: int = 3, seed: int = 0, executor: Executor | None = None,
          workers: int | None = None, progress: bool = False, verify_points: int = 11,
-         max_pareto: int = 8, log: Callable[[str], None] | None = None) -> dict[str, Any]:
+         max_pareto: int = 8, n_verify: int = 6,
+         log: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Search robust GPC settings and re-verify what is returned.
 
     Runs :func:`search` (the paper's operating point is one of the coarse candidates), then
     re-verifies with :func:`~gpcdrive.tune.evaluate.verify` — analysis on a ``verify_points``
-    ratio grid and time simulation of every plant incl. the backlash case — the best
-    candidates in order of the objective (the first that passes is chosen), up to
-    ``max_pareto`` members of the Pareto set (spread along the settling time), the paper's
-    operating point and the PI baseline, for comparison.
+    ratio grid and time simulation of every plant incl. the backlash case — the ``n_verify``
+    best candidates of the search and up to ``max_pareto`` members of its Pareto set (spread
+    along the settling time); the chosen design is the best of those that pass, by the
+    objective on the *verified* figures (the worst case on the denser grid can be worse than
+    on the search grid: settling time is not monotone in the ratio). The paper's operating
+    point and the PI baseline are verified too, for comparison.
 
     Parameters are those of :func:`search`; ``workers=None`` uses every core, ``1`` runs
     everything in this process.
@@ -460,14 +463,16 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
                      n_starts=n_starts, seed=seed, executor=executor, progress=progress,
                      extra=[PAPER_OPERATING_POINT], log=log)
         ranked = sorted(rec["results"], key=score)
-        top = [r["candidate"] for r in ranked if r["feasible"]][:4]
+        top = [r["candidate"] for r in ranked if r["feasible"]][:n_verify]
         members = [r["candidate"] for r in _spread(rec["pareto"], max_pareto)]
         items: list[dict[str, Any] | None] = [*top, *members, PAPER_OPERATING_POINT, None]
         checked = _verify_all(items, problem, verify_points, executor)
         v_top = checked[: len(top)]
         v_members = checked[len(top) : len(top) + len(members)]
         v_paper, v_pi = checked[-2], checked[-1]
-        chosen = next((v for v in v_top if v["meets_spec"]), None)
+        # the choice is made on the verified figures (denser grid), not the search's
+        passing = [v for v in v_top + v_members if v["meets_spec"]]
+        chosen = min(passing, key=objective) if passing else None
         found = chosen is not None
         if chosen is None:  # nothing verified: report the least-violating candidate honestly
             valid = [r for r in ranked if r["reasons"] != ["invalid_settings"]]

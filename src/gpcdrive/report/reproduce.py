@@ -344,7 +344,7 @@ def stage_drive(c: Config) -> Stage:
     c_foc = c.with_overrides({**small, "sim.drive": "foc"})
     d = c_model.design(warn_unstable=False)
     r_m, r_f = simulate(c_model, d), simulate(c_foc, d)
-    m_m, m_f = run_metrics(r_m), run_metrics(r_f)
+    m_m, m_f = run_metrics(r_m), r_f.metrics()  # FOC results add stator-current and flux keys
     dev = float(np.max(np.abs(r_f.w_drive - r_m.w_drive)))
     st = Stage(Section(
         "Fig. 2b: GPC speed loop on the full induction-machine drive",

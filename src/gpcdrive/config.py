@@ -135,9 +135,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "current_base_A": pos(8.0, "base current for scaling = 'pu'", "A"),
     },
     "sim": {
-        "t_end": pos(0.3, "simulated time", "s", hi=3600.0),
+        "t_end": pos(2.0, "simulated time", "s", hi=3600.0),
         "w0": Field("float", 40.0, "initial speed and reference", "rad/s"),
-        "steps": Field("pairs", [[0.01, 50.0], [0.15, 40.0]],
+        "steps": Field("pairs", [[0.02, 50.0], [1.02, 40.0]],
                        "reference steps [[t_s, w_rad_s], ...] from w0", min_items=1),
         "substeps": _int(10, "integration sub-steps per control period (RK4)", 1, 10_000),
         "controller": _choice("gpc", "speed controller", "gpc", "pi"),
@@ -153,8 +153,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "seed": _int(0, "noise seed", 0, 2**32 - 1),
         "J_load_ratio": pos(1.0, "simulated J_load / configured J_load (the controller is "
                             "designed for the configured plant: model mismatch)"),
-        "stable_tol_pct": pos(10.0, "stability verdict: |speed error| over the last 10 % of "
-                              "each step window below this % of the step size", "%"),
+        "stable_tol_pct": pos(10.0, "stability verdict: a step window is stable if its "
+                              "|speed error| ends below this % of the step size or still "
+                              "decays (see analysis.metrics)", "%"),
     },
     "pi": {
         "tuning": _choice("bandwidth", "PI tuning on the rigid-body model k_T/(J_total s)",

@@ -95,3 +95,18 @@ def test_result_rejects_mismatched_arrays():
     z = np.zeros(3)
     with pytest.raises(ValueError, match="w_load"):
         SimulationResult(z, z, z, np.zeros(4), z, z, z, z, Ts=1.0)
+
+
+def test_slow_but_converging_is_stable_not_settled():
+    t = np.arange(0, 0.2, 1e-4)
+    w = 50 - 10 * np.exp(-t / 0.5)  # far from 50 at the end, but converging
+    m = step_metrics(t, np.full_like(t, 50.0), w, 0 * t, 0 * t, [[0.0, 50.0]], 40.0)[0]
+    assert m["settling_time_s"] is None and m["settled"] is False
+    assert m["stable"] is True
+
+
+def test_growing_oscillation_is_unstable():
+    t = np.arange(0, 0.2, 1e-4)
+    w = 50 + 0.01 * np.exp(t / 0.03) * np.sin(250 * t)  # 7.9 rad/s at the end > 10 % tol
+    m = step_metrics(t, np.full_like(t, 50.0), w, 0 * t, 0 * t, [[0.0, 50.0]], 40.0)[0]
+    assert m["stable"] is False

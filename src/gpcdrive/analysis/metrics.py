@@ -12,8 +12,11 @@ of the run) on the *true* motor speed (not the measured one):
 * ``peak_shaft_torque_Nm``: max |M_shaft|; ``peak_current_A``: max |i_sq*|.
 * ``iae``: ``∫ |w_ref - w| dt`` over the window (rectangle rule, rad).
 * ``final_speed_error``: ``w_j - w`` at the last sample of the window (rad/s).
-* ``stable``: all signals finite in the window and ``|w - w_j| <= tol`` over its last 10 %,
-  tol = ``stable_tol_pct`` % of |Δ| (default 10 %; of 1 rad/s for Δ = 0).
+* ``stable``: all signals finite in the window, and over its last 20 % either the error stays
+  within tol = ``stable_tol_pct`` % of |Δ| (default 10 %; of 1 rad/s for Δ = 0) in the later
+  half, or its envelope still decays (max |error| of the later half < 0.98 × that of the
+  earlier half). A slow but converging loop is stable; a growing oscillation or a sustained
+  limit cycle outside the band is not. ``settled``: the 2 % band was reached and kept.
 
 Steps with Δ = 0 give ``None`` for overshoot, settling and rise time.
 """
@@ -24,6 +27,10 @@ import math
 from typing import Any
 
 import numpy as np
+
+DECAY_FACTOR = 0.98
+"""A window that has not settled counts as stable if its error envelope still decays by this
+factor between the two halves of its last 20 %."""
 
 STEP_KEYS = ("overshoot_pct", "settling_time_s", "rise_time_s", "peak_shaft_torque_Nm",
              "peak_current_A", "iae", "final_speed_error", "stable")
@@ -38,6 +45,19 @@ def _first_crossing(t: np.ndarray, x: np.ndarray, level: float) -> float | None:
     if i == 0 or x[i] == x[i - 1]:
         return float(t[i])
     return float(t[i - 1] + (level - x[i - 1]) / (x[i] - x[i - 1]) * (t[i] - t[i - 1]))
+
+
+def _converging(err: np.ndarray, delta: float, stable_tol_pct: float) -> bool:
+    """Stability verdict of one window from its speed error (see module docstring)."""
+    tail = np.abs(err[int(math.floor(0.8 * err.size)):])
+    if tail.size == 0:
+        return True
+    tol = stable_tol_pct / 100 * (abs(delta) if delta != 0.0 else 1.0)
+    half = tail.size // 2
+    late = tail[half:]
+    if float(np.max(late)) <= tol:
+        return True
+    return half > 0 and float(np.max(late)) < DECAY_FACTOR * float(np.max(tail[:half]))
 
 
 def _window_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray,
@@ -56,9 +76,8 @@ def _window_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np
         "iae": float(np.sum(np.abs(w_ref - w)) * dt) if finite else math.inf,
         "final_speed_error": float(err[-1]),
     }
-    tol_base = abs(delta) if delta != 0.0 else 1.0
-    tail = w[int(math.floor(0.9 * w.size)):]
-    m["stable"] = finite and bool(np.all(np.abs(w_new - tail) <= stable_tol_pct / 100 * tol_base))
+    m["stable"] = finite and _converging(err, delta, stable_tol_pct)
+    m["settled"] = False
     if delta == 0.0 or not finite:
         return m
     sgn = 1.0 if delta > 0 else -1.0
@@ -69,6 +88,7 @@ def _window_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np
         m["settling_time_s"] = 0.0
     elif outside[-1] < w.size - 1:
         m["settling_time_s"] = float(t[outside[-1] + 1] - t_step)
+    m["settled"] = m["settling_time_s"] is not None
     progress = sgn * (w - w_prev)
     t10 = _first_crossing(t, progress, 0.1 * abs(delta))
     t90 = _first_crossing(t, progress, 0.9 * abs(delta))

@@ -135,9 +135,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "current_base_A": pos(8.0, "base current for scaling = 'pu'", "A"),
     },
     "sim": {
-        "t_end": pos(2.0, "simulated time", "s", hi=3600.0),
+        "t_end": pos(0.3, "simulated time", "s", hi=3600.0),
         "w0": Field("float", 40.0, "initial speed and reference", "rad/s"),
-        "steps": Field("pairs", [[0.02, 50.0], [1.02, 40.0]],
+        "steps": Field("pairs", [[0.01, 50.0], [0.15, 40.0]],
                        "reference steps [[t_s, w_rad_s], ...] from w0", min_items=1),
         "substeps": _int(10, "integration sub-steps per control period (RK4)", 1, 10_000),
         "controller": _choice("gpc", "speed controller", "gpc", "pi"),

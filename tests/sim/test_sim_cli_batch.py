@@ -75,10 +75,10 @@ def test_simulate_bad_out_dir(tmp_path):
 
 
 def test_sweep_json_and_csv(tmp_path):
-    csv_path = tmp_path / "s.csv"
+    csv_path = tmp_path / "sw" / "sweep.csv"
     r = CliRunner().invoke(cli, ["sweep", *SHORT, "--grid", "sim.controller=gpc,pi",
                                  "--grid", "plant.backlash_deg=0,2.52,5", "--processes", "1",
-                                 "--json", "--out", str(csv_path)])
+                                 "--json", "--out", str(tmp_path / "sw")])
     assert r.exit_code == 0, r.output
     rows = json.loads(r.stdout)
     assert len(rows) == 6

@@ -23,6 +23,7 @@ from gpcdrive.cli.common import (
     echo_json,
     handle_errors,
     load_config,
+    prepare_out_dir,
 )
 from gpcdrive.config import SCHEMA
 from gpcdrive.errors import ConfigError
@@ -145,22 +146,20 @@ def rows_csv(rows: list[dict[str, Any]], keys: list[str]) -> str:
 @click.option("--processes", type=int, default=None, metavar="N",
               help="Worker processes (default: all cores).")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON list (one object per run).")
-@click.option("--out", "out_csv", default=None, metavar="FILE.csv",
-              help="Write the table as CSV.")
+@click.option("--out", "out_dir", default=None, metavar="DIR",
+              help="Directory for the table as sweep.csv.")
 @click.option("--quiet", is_flag=True, help="No progress bar, no table.")
 @handle_errors
 def sweep(config_path: str | None, preset: str | None, overrides: tuple[str, ...],
           grid_items: tuple[str, ...], grid_file: str | None, processes: int | None,
-          as_json: bool, out_csv: str | None, quiet: bool) -> None:
+          as_json: bool, out_dir: str | None, quiet: bool) -> None:
     """Simulate every point of a grid of config values in parallel; print the metrics table."""
     c = load_config(config_path, preset, overrides)
     spec = parse_grid(grid_items, grid_file)
     if processes is not None and processes < 1:
         raise ConfigError(f"--processes {processes} is invalid: allowed an integer >= 1")
-    out_path = Path(out_csv) if out_csv is not None else None
-    if out_path is not None and not out_path.parent.is_dir():
-        raise ConfigError(f"--out {out_csv!r} is invalid: directory "
-                          f"{str(out_path.parent)!r} does not exist")
+    out = prepare_out_dir(out_dir)
+    out_path = out / "sweep.csv" if out is not None else None
     scen = grid(spec)
     rows = run_batch(c, scen, processes=processes, progress=not (quiet or as_json),
                      keep_steps=as_json)

@@ -112,7 +112,7 @@ def test_sweep_grid_file_and_list_values(tmp_path):
     (["--grid", "sim.steps=[[9.0, 41.0]]"], "after sim.t_end"),
     (["--grid", "gpc.Np=100", "--processes", "0"], "--processes"),
     (["--grid", "gpc.Np=100", "--grid-file", "/nonexistent/g.toml"], "--grid-file"),
-    (["--grid", "gpc.Np=100", "--out", "/nonexistent/dir/s.csv"], "--out"),
+    (["--grid", "gpc.Np=100", "--out", "/dev/null/sweep"], "--out"),
 ])
 def test_sweep_bad_input(args, needle):
     one_line_exit_2(CliRunner().invoke(cli, ["sweep", *SHORT, *args]), needle)

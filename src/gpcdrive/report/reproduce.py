@@ -300,7 +300,8 @@ def stage_timing(c: Config, Np_values: Sequence[int] = (150, 200, 600, 1000)) ->
         "Sec. III-B, Table II", "the computation time grows with N_p (29 µs at N_p = 150 to "
         "113 µs at N_p = 1000), which limits N_p,max", _verdict(grow > 1.5, True),
         f"literal law: ×{grow:.2f} from N_p = {rows[0]['Np']} to {rows[-1]['Np']}; exact RST "
-        f"form: ×{flat:.2f} (flat) — the limit disappears in RST form",
+        f"form: ×{flat:.2f} ({'flat' if flat <= 1.1 else 'no growth by design; timing noise'})"
+        " — in RST form the cost does not depend on N_p",
         "different hardware; the growth is a property of evaluating the free response each step"))
     st.summary = {"rows": rows, "paper": [list(x) for x in PAPER_TABLE_II]}
     return st

@@ -248,7 +248,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
         # search space
         "Np_min": _int(10, "smallest prediction horizon", 1, 100_000, "samples"),
         "Np_max": _int(600, "largest prediction horizon", 1, 100_000, "samples"),
-        "Nu_max": _int(4, "largest control horizon", 1, 100, "samples"),
+        "Nu_max": _int(8, "largest control horizon", 1, 100, "samples"),
         "lam_min": pos(1e-3, "smallest control weighting lambda", "A^-2"),
         "lam_max": pos(1e3, "largest control weighting lambda", "A^-2"),
         "delta": pos(0.4, "fixed command weighting (only lambda/delta matters)", "(rad/s)^-2"),

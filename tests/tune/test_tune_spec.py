@@ -160,17 +160,25 @@ def test_simulation_bounds(conf, good_sim_worst, key, reason, fig):
 
 
 def test_slow_design_fails_in_simulation_only(conf):
-    # On 0.8..1.5 the paper's point is stable (|z| < 1: independent roots below) but so slow
-    # that the speed is not within 10 % of the step after 0.3 s: analysis passes, the runs
-    # reject it as sim_unstable / never settled.
+    # On 0.8..1.5 the paper's point is stable (|z| < 1) but so slow that the 10 rad/s step is
+    # not within 2 % after 0.3 s: the analysis passes, the runs reject it as never settled
+    # (the simulation's verdict counts a slow, converging loop as stable).
     pr = TuneProblem(conf.data, UncertaintySet(0.8, 1.5, 3, backlash_deg=0.0),
                      TuneSpec(**{**NO_BOUNDS, "settling_time_s_max": 0.25}), SearchSpace(),
                      n_freq=128)
     r = evaluate(PAPER_OPERATING_POINT, pr)
     assert r["max_pole_magnitude_over_set"] < 1.0
     assert r["stage"] == "simulation"
-    assert r["reasons"] == ["sim_unstable", "settling_time"]
-    assert r["settling_time_s"] == math.inf
+    assert r["reasons"] == ["settling_time"]
+    assert r["settling_time_s"] == math.inf and r["sim_stable"]
+
+
+def test_sim_unstable_reason():
+    # the verdict of the runs maps to its own reason, checked before the step figures
+    fig = {"sim_stable": False, "overshoot_pct": 1.0, "settling_time_s": 0.1,
+           "peak_shaft_torque_Nm": 1.0, "peak_current_A": 1.0}
+    assert TuneSpec().simulation_violations(fig) == ["sim_unstable"]
+    assert TuneSpec().simulation_violations({**fig, "sim_stable": True}) == []
 
 
 def test_spec_validation():

@@ -88,7 +88,7 @@ def plot_robustness(summaries: Mapping[str, Mapping[str, Any]]) -> Figure:
     a1.legend(fontsize=8)
     a1.grid(alpha=0.3)
     a2.axhline(0.0, color="k", lw=0.8)
-    a2.set_ylabel("damping ratio: resonant pair (o-),\nleast damped pair (s--)")
+    a2.set_ylabel("damping ratio\n(o- resonant, s-- least damped)")
     a2.set_xlabel("J_load,real / J_load,nominal")
     a2.grid(alpha=0.3)
     a1.set_title("Robustness over the load-inertia range (controllers designed for ratio 1)")

@@ -302,7 +302,7 @@ class SearchSpace:
 
     Np_min: int = 10
     Np_max: int = 600
-    Nu_max: int = 4
+    Nu_max: int = 8
     lam_min: float = 1e-3
     lam_max: float = 1e3
     delta: float = 0.4

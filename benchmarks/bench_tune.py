@@ -48,7 +48,8 @@ def main() -> None:
     t_ana = best_of(lambda: [evaluate(x, ana) for x in cands], repeat=3) / len(cands)
     # no analysis bounds: every stable candidate goes on to the 6 simulations
     loose = TuneProblem(c.data, problem.uncertainty,
-                        TuneSpec(max_pole_magnitude=1.0, zeta_min=0.0, S_un_peak_db_max=None,
+                        TuneSpec(max_pole_magnitude=1.0, zeta_min=0.0, zeta_min_all_modes=0.0,
+                                 S_un_peak_db_max=None,
                                  S_yn_peak_db_max=None), problem.space, problem.n_freq)
     r = evaluate(feasible, loose)
     t_full = best_of(lambda: evaluate(feasible, loose), repeat=5)

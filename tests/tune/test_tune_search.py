@@ -5,7 +5,7 @@ consistent. Tiny searches only (a few seconds)."""
 import itertools
 import math
 import pickle
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 
 import numpy as np
 import pytest
@@ -190,3 +190,27 @@ def test_paper_point_is_evaluated_in_the_search(tuned):
         PAPER_OPERATING_POINT[k] for k in ("Np", "Nu", "lam", "delta", "tau", "T_order"))
     assert math.isclose(p["T"][1], -2 * 0.97) and math.isclose(p["T"][2], 0.97 ** 2)
     assert list(itertools.islice(tuned["rejection_counts"], 1))  # some rejection recorded
+
+
+class RecordingExecutor(Executor):
+    """A stand-in for a distributed executor: runs each task in this thread after a pickle
+    round trip of the function and its arguments (what a remote worker would receive)."""
+
+    def __init__(self):
+        self.tasks = 0
+
+    def submit(self, fn, /, *args, **kwargs):
+        self.tasks += 1
+        fn2, args2, kw2 = pickle.loads(pickle.dumps((fn, args, kwargs)))
+        f = Future()
+        f.set_result(fn2(*args2, **kw2))
+        return f
+
+
+def test_pluggable_executor_gives_same_search(tiny):
+    ex = RecordingExecutor()
+    a = search(tiny, n_samples=32, refine_budget=6, n_starts=1, executor=ex, batch_size=8)
+    b = search(tiny, n_samples=32, refine_budget=6, n_starts=1, workers=1)
+    assert ex.tasks >= 4  # 32 coarse candidates in batches of 8, plus refinement batches
+    assert [r["candidate"] for r in a["results"]] == [r["candidate"] for r in b["results"]]
+    assert a["results"] == b["results"]

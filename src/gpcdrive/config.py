@@ -255,6 +255,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "tau_min": Field("float", 0.5, "smallest T-filter root", lo=0.0, hi=1.0, hi_open=True),
         "tau_max": Field("float", 0.99, "largest T-filter root", lo=0.0, hi=1.0, hi_open=True),
         "T_order_max": _int(3, "largest T-filter order n", 0, 10),
+        "delta_ramp_max": nonneg(0.0, "weight sequences: search delta(j) = delta (k/N)^ramp "
+                                 "with ramp in [0, delta_ramp_max] (0: constant weights)"),
         # search effort
         "samples": _int(2048, "Sobol points of the coarse stage", 1, 10_000_000),
         "refine_budget": _int(150, "candidates of the local refinement", 0, 1_000_000),

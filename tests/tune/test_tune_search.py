@@ -26,6 +26,7 @@ from gpcdrive.tune import (
     search,
     tune,
 )
+from gpcdrive.tune.evaluate import design_candidate
 from gpcdrive.tune.search import PARETO_KEYS, dominates, score, sobol_candidates
 
 SPEC = TuneSpec(max_pole_magnitude=0.999, zeta_min=0.05, S_un_peak_db_max=None,
@@ -214,3 +215,25 @@ def test_pluggable_executor_gives_same_search(tiny):
     assert ex.tasks >= 4  # 32 coarse candidates in batches of 8, plus refinement batches
     assert [r["candidate"] for r in a["results"]] == [r["candidate"] for r in b["results"]]
     assert a["results"] == b["results"]
+
+
+def test_delta_ramp_weights(conf, tiny):
+    # candidate with a ramp: the design's K equals the one of the explicit weight sequence
+    # δ(j) = 0.4 (k/N)^1.5, k = 1..N over N1..N2 = 1..40 (d = 1: N1 = 1)
+    space = SearchSpace(Np_min=20, Np_max=120, delta_ramp_max=2.0)
+    pr = TuneProblem(conf.data, tiny.uncertainty, tiny.spec, space, n_freq=64)
+    cand = {"Np": 40, "Nu": 2, "lam": 0.5, "tau": 0.9, "T_order": 2, "delta_ramp": 1.5}
+    k = np.arange(1, 41)
+    ref = design_gpc(conf.model(), GPCSettings(N_p=40, N_u=2, lam=0.5, tau=0.9, T_order=2,
+                                               delta=tuple(0.4 * (k / 40) ** 1.5)),
+                     warn_unstable=False)
+    assert np.array_equal(design_candidate(cand, pr).K, ref.K)
+    # ramp 0 is the constant weight
+    c0 = design_candidate({**cand, "delta_ramp": 0.0}, pr)
+    assert np.array_equal(c0.K, design_gpc(conf.model(), GPCSettings(
+        N_p=40, N_u=2, lam=0.5, delta=0.4, tau=0.9, T_order=2), warn_unstable=False).K)
+    # the search samples the sixth coordinate inside its range
+    cands = sobol_candidates(space, 32, seed=0)
+    ramps = [c["delta_ramp"] for c in cands]
+    assert space.dim == 6 and min(ramps) >= 0.0 and max(ramps) <= 2.0 and max(ramps) > 1.0
+    assert "delta_ramp" not in sobol_candidates(tiny.space, 4)[0]

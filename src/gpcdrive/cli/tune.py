@@ -52,7 +52,9 @@ def _text(s: dict[str, Any]) -> str:
         f"{s['candidates_feasible']} feasible, {s['search_time_s']:.1f} s "
         f"({s['candidates_per_s']:.0f}/s)",
         f"chosen     Np = {st['Np']}, Nu = {st['Nu']}, lam = {st['lam']:.6g}, "
-        f"delta = {st['delta']:.6g}, T = (1 - {st['tau']:.6g} z^-1)^{st['T_order']}"
+        f"delta = {st['delta']:.6g}"
+        + (f" x (k/N)^{st['delta_ramp']:.3g}" if st["delta_ramp"] else "")
+        + f", T = (1 - {st['tau']:.6g} z^-1)^{st['T_order']}"
         + ("" if s["found"] else "   (DOES NOT MEET THE SPEC: " + ", ".join(s["reasons"]) + ")"),
     ]
     for name, v in (("tuned", s), ("paper", s["paper_operating_point"]),
@@ -104,7 +106,8 @@ def tune(config_path: str | None, preset: str | None, overrides: tuple[str, ...]
 
 
 def _write_outputs(out: Any, s: dict[str, Any], problem: TuneProblem, c: Any) -> None:
-    cand = {k: s["settings"][k] for k in ("Np", "Nu", "lam", "delta", "tau", "T_order")}
+    cand = {k: s["settings"][k] for k in ("Np", "Nu", "lam", "delta", "tau", "T_order",
+                                           "delta_ramp")}
     runs = comparison_runs(problem, {"tuned": cand, "paper": dict(PAPER_OPERATING_POINT),
                                      "pi": None}, s["verify_ratio_points"])
     summaries = {"tuned": s, "paper": s["paper_operating_point"], "pi": s["pi_baseline"]}

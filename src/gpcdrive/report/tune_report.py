@@ -146,7 +146,8 @@ _FIG_ROWS = [
 def _settings_text(s: Mapping[str, Any] | None) -> str:
     if s is None:
         return "PI ([pi] section)"
-    return (f"Np={s['Np']}, Nu={s['Nu']}, lam={s['lam']:.4g}, delta={s['delta']:.4g}, "
+    ramp = f" (k/N)^{s['delta_ramp']:.3g}" if s.get("delta_ramp") else ""
+    return (f"Np={s['Np']}, Nu={s['Nu']}, lam={s['lam']:.4g}, delta={s['delta']:.4g}{ramp}, "
             f"T=(1-{s['tau']:.4g} z^-1)^{s['T_order']}")
 
 

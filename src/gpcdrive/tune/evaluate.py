@@ -92,7 +92,7 @@ class TuneProblem:
         space = SearchSpace(
             Np_min=t["Np_min"], Np_max=t["Np_max"], Nu_max=t["Nu_max"], lam_min=t["lam_min"],
             lam_max=t["lam_max"], delta=t["delta"], tau_min=t["tau_min"], tau_max=t["tau_max"],
-            T_order_max=t["T_order_max"])
+            T_order_max=t["T_order_max"], delta_ramp_max=t["delta_ramp_max"])
         return cls(c.data, unc, spec, space, n_freq=t["freq_points"], simulate=simulate,
                    step_rad_s=t["step_rad_s"], hold_s=t["hold_s"])
 
@@ -168,7 +168,8 @@ def design_candidate(cand: dict[str, float | int], problem: TuneProblem) -> GPCD
     """The GPC design of a candidate on the nominal model (no instability warning)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UnstableDesignWarning)
-        return design_gpc(problem.nominal_model, problem.space.settings(cand),
+        return design_gpc(problem.nominal_model,
+                          problem.space.settings(cand, problem.dead_time),
                           warn_unstable=False)
 
 
@@ -326,7 +327,8 @@ def evaluate(cand: dict[str, float | int], problem: TuneProblem) -> dict[str, An
     Parameters
     ----------
     cand : dict
-        ``{"Np", "Nu", "lam", "tau", "T_order"}`` (and optionally ``"delta"``).
+        ``{"Np", "Nu", "lam", "tau", "T_order"}`` (and optionally ``"delta"``,
+        ``"delta_ramp"``).
     problem : TuneProblem
 
     Returns

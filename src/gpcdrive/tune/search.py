@@ -136,7 +136,7 @@ def sobol_candidates(space: SearchSpace, n: int, seed: int = 0) -> list[dict[str
 
 # ---- refinement -----------------------------------------------------------------------------
 
-_CONT = ("Np", "lam", "tau")
+_CONT = ("Np", "lam", "tau", "delta_ramp")
 
 
 def _to_unit(space: SearchSpace, c: dict[str, Any]) -> dict[str, float]:
@@ -145,7 +145,8 @@ def _to_unit(space: SearchSpace, c: dict[str, Any]) -> dict[str, float]:
     llam = (math.log10(c["lam"]) - math.log10(space.lam_min)) / max(
         math.log10(space.lam_max) - math.log10(space.lam_min), 1e-12)
     tau = (c["tau"] - space.tau_min) / max(space.tau_max - space.tau_min, 1e-12)
-    return {"Np": lnp, "lam": llam, "tau": tau}
+    ramp = c.get("delta_ramp", 0.0) / space.delta_ramp_max if space.ramps else 0.0
+    return {"Np": lnp, "lam": llam, "tau": tau, "delta_ramp": ramp}
 
 
 def _from_unit(space: SearchSpace, c: dict[str, Any], u: dict[str, float]) -> dict[str, Any]:
@@ -156,6 +157,8 @@ def _from_unit(space: SearchSpace, c: dict[str, Any], u: dict[str, float]) -> di
     out["lam"] = 10 ** (math.log10(space.lam_min)
                         + uu["lam"] * (math.log10(space.lam_max) - math.log10(space.lam_min)))
     out["tau"] = space.tau_min + uu["tau"] * (space.tau_max - space.tau_min)
+    if space.ramps:
+        out["delta_ramp"] = uu["delta_ramp"] * space.delta_ramp_max
     return space.clip(out)
 
 
@@ -163,7 +166,7 @@ def _moves(space: SearchSpace, c: dict[str, Any], step: float) -> list[dict[str,
     u = _to_unit(space, c)
     out = []
     for k in _CONT:
-        if k in space.fixed:
+        if k in space.fixed or (k == "delta_ramp" and not space.ramps):
             continue
         for s in (-step, step):
             out.append(_from_unit(space, c, {**u, k: u[k] + s}))
@@ -248,6 +251,7 @@ def _bins(space: SearchSpace) -> dict[str, list[tuple[float, float]]]:
         "lam": geo(space.lam_min, space.lam_max, 6),
         "tau": lin(space.tau_min, space.tau_max, 4),
         "T_order": [(float(n), float(n)) for n in range(space.T_order_max + 1)],
+        **({"delta_ramp": lin(0.0, space.delta_ramp_max, 4)} if space.ramps else {}),
     }
 
 
@@ -270,7 +274,7 @@ def rejected_regions(results: Sequence[dict[str, Any]], space: SearchSpace) -> l
             def inside(v: float, lo: float = lo, hi: float = hi, last: bool = last) -> bool:
                 return lo <= v <= hi if (lo == hi or last) else lo <= v < hi
 
-            sel = [r for r in results if inside(float(r["candidate"][p]))]
+            sel = [r for r in results if inside(float(r["candidate"].get(p, 0.0)))]
             if not sel:
                 continue
             cnt: Counter[str] = Counter()
@@ -388,7 +392,9 @@ def settings_dict(cand: dict[str, Any], problem: TuneProblem) -> dict[str, Any]:
     """The GPC settings of a candidate as plain JSON values (with N1, N2 and T)."""
     des = design_candidate(cand, problem)
     s = des.settings
-    return {"Np": s.N_p, "Nu": s.N_u, "lam": float(s.lam), "delta": float(s.delta),
+    return {"Np": s.N_p, "Nu": s.N_u, "lam": float(s.lam),
+            "delta": float(cand.get("delta", problem.space.delta)),
+            "delta_ramp": float(cand.get("delta_ramp", 0.0)),
             "tau": float(s.tau), "T_order": int(s.T_order), "N1": des.N1, "N2": des.N2,
             "T": [float(c) for c in des.T]}
 

@@ -272,8 +272,16 @@ class TuneSpec:
 
 # ---- the search space --------------------------------------------------------------------
 
-PARAMETERS: tuple[str, ...] = ("Np", "Nu", "lam", "tau", "T_order")
-"""The searched parameters, in the order of the unit-cube coordinates."""
+PARAMETERS: tuple[str, ...] = ("Np", "Nu", "lam", "tau", "T_order", "delta_ramp")
+"""The searched parameters, in the order of the unit-cube coordinates (``delta_ramp`` only
+when :attr:`SearchSpace.delta_ramp_max` > 0)."""
+
+
+def delta_sequence(delta: float, ramp: float, n: int) -> np.ndarray:
+    """Command weights ``δ(j) = δ·(k/n)^ramp``, k = 1..n over the cost window (ramp 0:
+    constant δ; ramp > 0 weights late errors more, the start of the window less)."""
+    k = np.arange(1, n + 1, dtype=float)
+    return delta * (k / n) ** ramp
 
 
 @dataclass(frozen=True)
@@ -298,6 +306,12 @@ class SearchSpace:
         Range of the T-filter root τ of eq. (19).
     T_order_max : int
         Largest T-filter order n; n ranges over 0..T_order_max.
+    delta_ramp_max : float
+        Optional weight sequences: with a value > 0 a sixth coordinate searches the exponent
+        ``ramp`` in [0, delta_ramp_max] of δ(j) = δ·(k/N)^ramp (:func:`delta_sequence`);
+        0 (default) keeps constant weights, the paper's eq. (18).
+    fixed : dict
+        Parameters held at a value (names of :data:`PARAMETERS`).
     """
 
     Np_min: int = 10
@@ -309,6 +323,7 @@ class SearchSpace:
     tau_min: float = 0.5
     tau_max: float = 0.99
     T_order_max: int = 3
+    delta_ramp_max: float = 0.0
     fixed: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -324,17 +339,23 @@ class SearchSpace:
         if int(self.T_order_max) < 0:
             raise ParameterError("tune.T_order_max", self.T_order_max, "an integer >= 0")
         check_positive("tune.delta", self.delta)
+        check_nonnegative("tune.delta_ramp_max", self.delta_ramp_max)
         unknown = set(self.fixed) - set(PARAMETERS)
         if unknown:
             raise ParameterError("fixed", sorted(unknown), f"names among {PARAMETERS}")
 
     @property
+    def ramps(self) -> bool:
+        """Weight sequences searched (``delta_ramp_max > 0``)."""
+        return self.delta_ramp_max > 0.0
+
+    @property
     def dim(self) -> int:
-        """Number of unit-cube coordinates (one per parameter of :data:`PARAMETERS`)."""
-        return len(PARAMETERS)
+        """Number of unit-cube coordinates: 5, or 6 with weight sequences."""
+        return len(PARAMETERS) if self.ramps else len(PARAMETERS) - 1
 
     def from_unit(self, u: np.ndarray) -> dict[str, float | int]:
-        """Map a point of the unit cube [0, 1)^5 to a candidate (parameter dict)."""
+        """Map a point of the unit cube [0, 1)^dim to a candidate (parameter dict)."""
         u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0 - 1e-12)
         lnp = math.log(self.Np_min) + u[0] * (math.log(self.Np_max) - math.log(self.Np_min))
         cand: dict[str, float | int] = {
@@ -345,6 +366,8 @@ class SearchSpace:
             "tau": float(self.tau_min + u[3] * (self.tau_max - self.tau_min)),
             "T_order": int(u[4] * (self.T_order_max + 1)),
         }
+        if self.ramps:
+            cand["delta_ramp"] = float(u[5] * self.delta_ramp_max)
         cand.update(self.fixed)
         return cand
 
@@ -356,14 +379,22 @@ class SearchSpace:
         out["lam"] = float(min(max(out["lam"], self.lam_min), self.lam_max))
         out["tau"] = float(min(max(out["tau"], self.tau_min), self.tau_max))
         out["T_order"] = int(min(max(round(out["T_order"]), 0), self.T_order_max))
+        if "delta_ramp" in out:
+            out["delta_ramp"] = float(min(max(out["delta_ramp"], 0.0), self.delta_ramp_max))
         out.update(self.fixed)
         return out
 
-    def settings(self, cand: dict[str, float | int]) -> GPCSettings:
-        """The :class:`GPCSettings` of a candidate (N1, N2 default: max(d, 1), Np)."""
+    def settings(self, cand: dict[str, float | int], dead_time: int = 1) -> GPCSettings:
+        """The :class:`GPCSettings` of a candidate (N1 = max(d, 1), N2 = Np); with a
+        ``delta_ramp`` > 0 the command weights are the sequence of :func:`delta_sequence`
+        over the N2 - N1 + 1 cost instants (``dead_time`` d in samples fixes N1)."""
+        delta: float | tuple[float, ...] = float(cand.get("delta", self.delta))
+        ramp = float(cand.get("delta_ramp", 0.0))
+        n = int(cand["Np"]) - max(int(dead_time), 1) + 1
+        if ramp > 0.0 and n >= 1:
+            delta = tuple(delta_sequence(float(delta), ramp, n))
         return GPCSettings(N_p=int(cand["Np"]), N_u=int(cand["Nu"]), lam=float(cand["lam"]),
-                           delta=float(cand.get("delta", self.delta)), tau=float(cand["tau"]),
-                           T_order=int(cand["T_order"]))
+                           delta=delta, tau=float(cand["tau"]), T_order=int(cand["T_order"]))
 
 
 def candidate_of(settings: GPCSettings) -> dict[str, float | int]:

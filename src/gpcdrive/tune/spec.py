@@ -397,14 +397,6 @@ class SearchSpace:
                            delta=delta, tau=float(cand["tau"]), T_order=int(cand["T_order"]))
 
 
-def candidate_of(settings: GPCSettings) -> dict[str, float | int]:
-    """The candidate dict of constant-weight, default-horizon GPC settings."""
-    if np.ndim(settings.lam) or np.ndim(settings.delta):
-        raise ParameterError("settings", "weight sequences", "constant λ and δ")
-    return {"Np": settings.N_p, "Nu": settings.N_u, "lam": float(settings.lam),
-            "delta": float(settings.delta), "tau": settings.tau, "T_order": settings.T_order}
-
-
 PAPER_OPERATING_POINT: dict[str, float | int] = {
     "Np": 600, "Nu": 1, "lam": 20.0, "delta": 0.4, "tau": 0.97, "T_order": 2,
 }

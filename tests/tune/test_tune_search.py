@@ -155,8 +155,9 @@ def test_sobol_deterministic_and_in_range(tiny):
 
 
 def test_rejected_regions_partition(tiny):
-    rec = search(tiny, n_samples=32, refine_budget=0, workers=1)
-    n = rec["n_evaluated"]
+    rec = search(tiny, n_samples=32, refine_budget=8, n_starts=1, workers=1)
+    n = rec["n_coarse"]  # the regions describe the uniform coarse sample only
+    assert rec["n_evaluated"] > n
     for p in ("Np", "Nu", "lam", "tau", "T_order"):
         regs = [r for r in rec["rejected_regions"] if r["param"] == p]
         assert sum(r["n"] for r in regs) == n  # every candidate in exactly one bin

@@ -197,7 +197,8 @@ def regions_table(regions: Sequence[Mapping[str, Any]]) -> Table:
                      reasons])
     return Table(["parameter", "range", "candidates", "feasible", "dominant reason",
                   "first reason counts"], rows,
-                 "Rejected regions (each candidate counted once, by its first violated bound)")
+                 "Rejected regions of the coarse stage (a uniform sample of the space; each "
+                 "candidate counted once, by its first violated bound)")
 
 
 def _nu_claim(summary: Mapping[str, Any]) -> Claim:
@@ -212,7 +213,8 @@ def _nu_claim(summary: Mapping[str, Any]) -> Claim:
     return Claim("Sec. II-B, eq. (14)",
                  "A control horizon Nu > 1 increases the effort while improving the speed "
                  "control performance only marginally.", verdict,
-                 f"share of searched candidates meeting the robust spec: Nu = 1: "
+                 f"share of the coarse (uniform Sobol) candidates meeting the robust spec: "
+                 f"Nu = 1: "
                  f"{n1[0]}/{n1[1]}, Nu > 1: {nm[0]}/{nm[1]}; chosen: "
                  f"{_settings_text(summary['settings'])}",
                  "robust spec over the whole J_load set, not the paper's nominal plant")

@@ -324,8 +324,9 @@ def search(problem: TuneProblem, n_samples: int = 1024, refine_budget: int = 120
     Returns
     -------
     dict
-        ``results`` (every evaluation), ``coarse`` (count), ``refined`` (final points of the
-        starts), ``pareto``, ``rejected_regions``, ``n_evaluated``, ``wall_time_s``.
+        ``results`` (every evaluation, coarse ones first), ``n_coarse``, ``refined`` (final
+        points of the starts), ``pareto`` (over all results), ``rejected_regions`` (over the
+        coarse stage: a uniform sample), ``n_evaluated``, ``wall_time_s``, ``coarse_time_s``.
     """
     t0 = time.perf_counter()
     own = None
@@ -365,7 +366,9 @@ def search(problem: TuneProblem, n_samples: int = 1024, refine_budget: int = 120
         "n_coarse": n_coarse,
         "refined": finals,
         "pareto": pareto_front(results),
-        "rejected_regions": rejected_regions(results, problem.space),
+        # over the coarse stage only: a uniform sample of the space, so the shares are unbiased
+        # (the refinement crowds around the best points)
+        "rejected_regions": rejected_regions(results[:n_coarse], problem.space),
         "n_evaluated": len(results),
         "wall_time_s": wall,
         "coarse_time_s": t_coarse,

@@ -242,6 +242,10 @@ SCHEMA: dict[str, dict[str, Field]] = {
                                         optional=True),
         "peak_current_A_max": pos(None, "largest |i_sq*| (unset: no bound; the runtime clips "
                                   "to control.i_max)", "A", optional=True),
+        "objective": _choice("settling_time_s", "minimised among designs meeting the spec "
+                             "(worst case; 'damping' maximises the least damped pair)",
+                             "settling_time_s", "peak_shaft_torque_Nm", "S_un_peak_db",
+                             "max_pole_magnitude_over_set", "damping"),
         # scenario of the simulations
         "step_rad_s": Field("float", 10.0, "reference step from sim.w0, and back", "rad/s"),
         "hold_s": pos(0.3, "duration of each of the two steps", "s", hi=100.0),

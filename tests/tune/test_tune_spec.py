@@ -205,3 +205,24 @@ def test_uncertainty_set_members(plant):
     sims = u.simulation_cases(plant, 1)
     assert len(sims) == len(lin) + 1 and sims[-1].backlash_deg == 2.52
     assert sims[-1].params == plant
+
+
+def test_objective_selection(conf):
+    # the objective is the chosen worst-case figure (sign -1 for damping: maximised) plus the
+    # 1e-6 tie-break on the S_un peak (dB) — or on the settling time (ms) for the S_un objective
+    base = problem(conf)
+    r = evaluate(GOOD, base)
+    assert r["feasible"]
+    for name, key, sign in (("settling_time_s", "settling_time_s", 1),
+                            ("peak_shaft_torque_Nm", "peak_shaft_torque_Nm", 1),
+                            ("damping", "min_damping_all_modes_over_set", -1)):
+        pr = TuneProblem(conf.data, base.uncertainty, base.spec, base.space, base.n_freq,
+                         objective=name)
+        ob = evaluate(GOOD, pr)["objective"]
+        assert ob == pytest.approx(sign * r[key] + 1e-6 * r["S_un_peak_db"], abs=1e-12)
+    pr = TuneProblem(conf.data, base.uncertainty, base.spec, base.space, base.n_freq,
+                     objective="S_un_peak_db")
+    assert evaluate(GOOD, pr)["objective"] == pytest.approx(
+        r["S_un_peak_db"] + 1e-3 * r["settling_time_s"], abs=1e-12)
+    with pytest.raises(ParameterError, match="tune.objective"):
+        TuneProblem(conf.data, objective="speed")

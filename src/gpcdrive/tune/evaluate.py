@@ -32,7 +32,7 @@ from gpcdrive.config import Config
 from gpcdrive.control.pi import pi_rst
 from gpcdrive.design.gpc import GPCDesign, design_gpc
 from gpcdrive.design.rst import RST
-from gpcdrive.errors import GpcdriveError, UnstableDesignWarning
+from gpcdrive.errors import GpcdriveError, ParameterError, UnstableDesignWarning
 from gpcdrive.plant.discrete import DiscreteModel, discretize
 from gpcdrive.plant.two_mass import TwoMassParams
 from gpcdrive.sim.simulate import pi_gains, simulate
@@ -58,6 +58,8 @@ class TuneProblem:
         Frequency points up to Nyquist for the sensitivity peaks.
     simulate : bool
         Run the time simulations of stage 4 (False: analysis only).
+    objective : str
+        What the search minimises among feasible candidates (a name of :data:`OBJECTIVES`).
     step_rad_s, hold_s : float
         The simulated scenario: from ``sim.w0`` a reference step of ``step_rad_s`` (rad/s) at
         t = 10 ms, held ``hold_s`` (s), then back to ``sim.w0`` for another ``hold_s``; the
@@ -72,6 +74,12 @@ class TuneProblem:
     simulate: bool = True
     step_rad_s: float = 10.0
     hold_s: float = 0.3
+    objective: str = "settling_time_s"
+
+    def __post_init__(self) -> None:
+        if self.objective not in OBJECTIVES:
+            raise ParameterError("tune.objective", self.objective,
+                                 "one of " + ", ".join(OBJECTIVES))
 
     @classmethod
     def from_config(cls, c: Config, simulate: bool = True) -> TuneProblem:
@@ -94,13 +102,13 @@ class TuneProblem:
             lam_max=t["lam_max"], delta=t["delta"], tau_min=t["tau_min"], tau_max=t["tau_max"],
             T_order_max=t["T_order_max"], delta_ramp_max=t["delta_ramp_max"])
         return cls(c.data, unc, spec, space, n_freq=t["freq_points"], simulate=simulate,
-                   step_rad_s=t["step_rad_s"], hold_s=t["hold_s"])
+                   step_rad_s=t["step_rad_s"], hold_s=t["hold_s"], objective=t["objective"])
 
     def with_ratio_points(self, n: int) -> TuneProblem:
         """The same problem on a J_load ratio grid of ``n`` points."""
         return TuneProblem(self.config_data, self.uncertainty.replace(ratio_points=int(n)),
                            self.spec, self.space, self.n_freq, self.simulate, self.step_rad_s,
-                           self.hold_s)
+                           self.hold_s, self.objective)
 
     @property
     def config(self) -> Config:
@@ -337,7 +345,7 @@ def evaluate(cand: dict[str, float | int], problem: TuneProblem) -> dict[str, An
         ``candidate``, ``feasible`` (bool), ``reasons`` (list of rejection reasons), ``stage``
         (``"design"``, ``"analysis"`` or ``"simulation"``: the last stage run), the worst-case
         figures of the stages run, ``violation`` (see :func:`violation`) and ``objective``
-        (worst-case settling time in s for a feasible candidate, +inf otherwise).
+        (:func:`objective` of ``problem.objective`` for a feasible candidate, +inf otherwise).
         Deterministic: the same arguments give the same dict.
     """
     out: dict[str, Any] = {"candidate": dict(cand), "feasible": False, "reasons": [],
@@ -362,19 +370,34 @@ def evaluate(cand: dict[str, float | int], problem: TuneProblem) -> dict[str, An
     out["violation"] = violation(out, problem.spec)
     out["feasible"] = not reasons
     if out["feasible"]:
-        out["objective"] = objective(out) if problem.simulate else 0.0
+        out["objective"] = objective(out, problem.objective) if problem.simulate else 0.0
     return out
 
 
-TIE_BREAK_S_PER_DB = 1e-6
-"""Weight of the S_un peak in the objective (s/dB): far below one sample (333 µs at 3 kHz)
-for any realistic peak, so it only breaks ties of the (sample-quantised) settling time."""
+OBJECTIVES: dict[str, tuple[str, float]] = {
+    "settling_time_s": ("settling_time_s", 1.0),
+    "peak_shaft_torque_Nm": ("peak_shaft_torque_Nm", 1.0),
+    "S_un_peak_db": ("S_un_peak_db", 1.0),
+    "max_pole_magnitude_over_set": ("max_pole_magnitude_over_set", 1.0),
+    "damping": ("min_damping_all_modes_over_set", -1.0),
+}
+"""Selectable objectives (``tune.objective``): name → (figure, sign); all are minimised, so
+``"damping"`` maximises the worst damping of every oscillatory pair."""
+
+TIE_BREAK = 1e-6
+"""Weight of the tie-breaking figure (S_un peak in dB; for the S_un objective the settling
+time in ms): far below one sample (333 µs at 3 kHz) of the settling time for any realistic
+peak, so it only breaks ties of the (sample-quantised) settling time."""
 
 
-def objective(fig: dict[str, Any]) -> float:
-    """Minimised objective of a feasible candidate: worst-case 2 % settling time (s) over the
-    set and both steps; ties broken by the lower worst-case S_un peak."""
-    return float(fig["settling_time_s"]) + TIE_BREAK_S_PER_DB * float(fig["S_un_peak_db"])
+def objective(fig: dict[str, Any], name: str = "settling_time_s") -> float:
+    """Minimised objective of a feasible candidate (worst case over the set and both steps):
+    by default the worst 2 % settling time (s); ties broken by the lower worst S_un peak."""
+    key, sign = OBJECTIVES[name]
+    tie = 1e3 * float(fig["settling_time_s"]) if key == "S_un_peak_db" \
+        else float(fig["S_un_peak_db"])
+    return sign * float(fig[key]) + TIE_BREAK * tie
+
 
 
 def verify(cand: dict[str, float | int] | None, problem: TuneProblem, ratio_points: int = 11,

@@ -45,7 +45,7 @@ def evaluate_batch(cands: Sequence[dict[str, Any]], problem: TuneProblem) -> lis
 
 
 def score(r: dict[str, Any]) -> float:
-    """Penalised objective: worst-case settling time (s) if feasible, else offset + violation."""
+    """Penalised objective: the candidate's objective if feasible, else offset + violation."""
     if r["feasible"]:
         return float(r["objective"])
     return INFEASIBLE_OFFSET + float(r.get("violation", 1e6))
@@ -481,7 +481,8 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
         v_paper, v_pi = checked[-2], checked[-1]
         # the choice is made on the verified figures (denser grid), not the search's
         passing = [v for v in v_top + v_members if v["meets_spec"]]
-        chosen = min(passing, key=objective) if passing else None
+        chosen = min(passing, key=lambda v: objective(v, problem.objective)) \
+            if passing else None
         found = chosen is not None
         if chosen is None:  # nothing verified: report the least-violating candidate honestly
             valid = [r for r in ranked if r["reasons"] != ["invalid_settings"]]

@@ -36,12 +36,12 @@ from gpcdrive.tune.search import tune as run_tune
 from gpcdrive.tune.spec import PAPER_OPERATING_POINT, PARAMETERS
 
 
-def _candidates_csv(pareto_all: list[dict[str, Any]]) -> str:
+def _candidates_csv(pareto_search: list[dict[str, Any]]) -> str:
     """Parameters and objectives of every Pareto member (header only if there is none)."""
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=[*PARAMETERS, *PARETO_KEYS], extrasaction="ignore")
     w.writeheader()
-    w.writerows(pareto_all)
+    w.writerows(pareto_search)
     return buf.getvalue()
 
 
@@ -65,7 +65,9 @@ def _text(s: dict[str, Any]) -> str:
             f"overshoot {v['overshoot_pct']:.3g} %, settling "
             f"{v['settling_time_s'] * 1e3:.4g} ms, M_shaft {v['peak_shaft_torque_Nm']:.4g} Nm, "
             f"S_un {v['S_un_peak_db']:.3g} dB -> {'meets' if v['verified'] else 'fails'} spec")
-    lines.append(f"pareto     {s['pareto_size']} members, {len(s['pareto'])} re-verified")
+    lines.append(f"pareto     {s['pareto_size']} members on the search grid, "
+                 f"{len(s['pareto'])} re-verified and passing, "
+                 f"{s['pareto_rejected_on_verification']} failed the re-verification")
     return "\n".join(lines)
 
 
@@ -112,10 +114,10 @@ def _write_outputs(out: Any, s: dict[str, Any], problem: TuneProblem, c: Any) ->
                                      "pi": None}, s["verify_ratio_points"])
     summaries = {"tuned": s, "paper": s["paper_operating_point"], "pi": s["pi_baseline"]}
     files = {
-        "pareto.png": tr.figure_png(tr.plot_pareto(s["pareto_all"], summaries, s["pareto"])),
+        "pareto.png": tr.figure_png(tr.plot_pareto(s["pareto_search"], summaries, s["pareto"])),
         "robustness.png": tr.figure_png(tr.plot_robustness(summaries)),
         "responses.png": tr.figure_png(tr.plot_runs(runs)),
-        "pareto.csv": _candidates_csv(s["pareto_all"]),
+        "pareto.csv": _candidates_csv(s["pareto_search"]),
         "report.html": tr.render_report(
             s, runs, c.to_toml(),
             {"gpcdrive": __version__,

@@ -26,22 +26,22 @@ def _finite(x: Any) -> bool:
     return x is not None and isinstance(x, int | float) and math.isfinite(x)
 
 
-def plot_pareto(pareto_all: Sequence[Mapping[str, Any]],
+def plot_pareto(pareto_search: Sequence[Mapping[str, Any]],
                 marks: Mapping[str, Mapping[str, Any]],
                 verified: Sequence[Mapping[str, Any]] = ()) -> Figure:
     """Pareto set: worst-case settling time vs robustness margin 1 - max|z|, colour = S_un peak.
 
-    ``pareto_all`` holds the search's figures (coarse ratio grid); ``verified`` the re-verified
+    ``pareto_search`` holds the search's figures (coarse ratio grid); ``verified`` the re-verified
     members (dense grid, black rings); ``marks``: name → summary with the same keys (e.g. the
     chosen design, the paper's point, the PI baseline), drawn as labelled stars where their
     figures are finite (verified figures).
     """
     fig = Figure(figsize=(7.0, 4.6))
     ax = fig.subplots()
-    if pareto_all:
-        st = np.array([p["settling_time_s"] for p in pareto_all], float)
-        mg = 1.0 - np.array([p["max_pole_magnitude_over_set"] for p in pareto_all], float)
-        nz = np.array([p["S_un_peak_db"] for p in pareto_all], float)
+    if pareto_search:
+        st = np.array([p["settling_time_s"] for p in pareto_search], float)
+        mg = 1.0 - np.array([p["max_pole_magnitude_over_set"] for p in pareto_search], float)
+        nz = np.array([p["S_un_peak_db"] for p in pareto_search], float)
         sc = ax.scatter(st * 1e3, mg, c=nz, cmap="viridis", s=28,
                         label="Pareto set (search grid)")
         fig.colorbar(sc, ax=ax, label="worst-case S_un peak (dB, A per rad/s)")
@@ -257,12 +257,14 @@ def render_report(summary: Mapping[str, Any], runs: Mapping[str, Mapping[str, An
         Section("Pareto set",
                 f"{summary['pareto_size']} non-dominated feasible candidates over "
                 f"{', '.join(summary['pareto_keys'])} (all minimised).",
-                {"Pareto set": figure_png(plot_pareto(summary["pareto_all"], summaries,
+                {"Pareto set": figure_png(plot_pareto(summary["pareto_search"], summaries,
                                                       summary["pareto"]))},
-                [Table(["settings", "max |z|", "min damping", "settling (s)",
-                        "S_un peak (dB)", "verified"],
+                [Table(["settings", "max |z|", "damping resonant / least damped",
+                        "settling (s)", "S_un peak (dB)", "peak |M_shaft| (Nm)", "verified"],
                        [[_settings_text(p["settings"]), p["max_pole_magnitude_over_set"],
-                         p["min_damping_over_set"], p["settling_time_s"], p["S_un_peak_db"],
+                         f"{p['min_damping_over_set']:.3f} / "
+                         f"{p['min_damping_all_modes_over_set']:.3f}",
+                         p["settling_time_s"], p["S_un_peak_db"], p["peak_shaft_torque_Nm"],
                          p["verified"]] for p in summary["pareto"]],
                        "Re-verified Pareto members")]),
         Section("Why the rest was rejected", "", {}, [regions_table(summary["rejected_regions"])]),

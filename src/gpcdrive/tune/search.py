@@ -458,7 +458,8 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
         Top level: the chosen design — ``settings``, the worst-case figures of
         :data:`FIGURE_KEYS`, ``verified``, ``reasons``, ``per_case`` — and ``found`` (a
         verified design meets the spec), ``pareto`` (verified members, same form),
-        ``pareto_size``, ``pareto_all`` (objectives of every member), ``rejected_regions``,
+        ``pareto_size``, ``pareto_search`` (parameters and search-grid objectives of every
+        member: *not* re-verified, for plots and CSV), ``rejected_regions``,
         ``rejection_counts``, ``paper_operating_point``, ``pi_baseline``,
         ``candidates_evaluated``, ``candidates_coarse``, ``candidates_feasible``,
         ``search_time_s``, ``wall_time_s``, ``candidates_per_s``.
@@ -504,7 +505,7 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
         "pareto_size": len(rec["pareto"]),
         "pareto_rejected_on_verification": sum(1 for p in pareto if not p["verified"]),
         "pareto_keys": list(PARETO_KEYS),
-        "pareto_all": [{**parameters_of(r), **{k: r[k] for k in PARETO_KEYS}}
+        "pareto_search": [{**parameters_of(r), **{k: r[k] for k in PARETO_KEYS}}
                        for r in rec["pareto"]],
         "rejected_regions": rec["rejected_regions"],
         "rejection_counts": {k: counts[k] for k in REASONS if counts[k]},

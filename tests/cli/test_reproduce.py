@@ -13,7 +13,7 @@ from gpcdrive.report import reproduce as rp
 EXPECTED_PNGS = {
     "fig2b_foc_vs_design_model.png", "fig4_sensitivities.png", "fig6a_pole_map.png",
     "fig6bc_critical_poles.png", "fig7_backlash.png", "fig8_delta_Np600.png",
-    "fig9_delta_Np200.png", "gpc_vs_pi.png",
+    "fig9_delta_Np200.png", "gpc_vs_pi.png", "tuning_robustness.png", "tuning_responses.png",
 }
 
 

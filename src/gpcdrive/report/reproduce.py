@@ -30,7 +30,11 @@ from gpcdrive.report.analysis_plots import (
     plot_step_responses,
 )
 from gpcdrive.report.html import Claim, Section, Table, render
+from gpcdrive.report.tune_report import plot_robustness, plot_runs
 from gpcdrive.sim.simulate import simulate
+from gpcdrive.tune.evaluate import TuneProblem, comparison_runs
+from gpcdrive.tune.search import tune as run_tune
+from gpcdrive.tune.spec import PAPER_OPERATING_POINT
 
 # Paper values quoted for comparison (source in each name's comment)
 PAPER_RESONANCE_HZ = 40.3  # Sec. V
@@ -371,6 +375,52 @@ def stage_drive(c: Config) -> Stage:
     return st
 
 
+def stage_tuning(c: Config) -> Stage:
+    """The robust design the paper's title promises, searched by ``gpcdrive tune``."""
+    t = c["tune"]
+    problem = TuneProblem.from_config(c)
+    res = run_tune(problem, n_samples=t["samples"], refine_budget=t["refine_budget"],
+                   n_starts=t["refine_starts"], seed=t["seed"], workers=t["workers"] or None,
+                   verify_points=c["analysis"]["ratio_points"], max_pareto=t["max_pareto"])
+    st_ = res["settings"]
+    cand = {k: st_[k] for k in ("Np", "Nu", "lam", "delta", "tau", "T_order", "delta_ramp")}
+    runs = comparison_runs(problem, {"tuned GPC": cand, "paper point": dict(PAPER_OPERATING_POINT),
+                                     "PI": None}, res["verify_ratio_points"])
+    summaries = {"tuned GPC": res, "paper point": res["paper_operating_point"],
+                 "PI": res["pi_baseline"]}
+    st = Stage(Section(
+        "Robust tuning over J_load ratio 0.5-1.5 (gpcdrive tune)",
+        f"A Sobol search over N_p, N_u, λ, τ and n with local refinement "
+        f"({res['candidates_evaluated']} candidates, {res['search_time_s']:.1f} s); every "
+        "returned design re-verified by analysis on every plant of the set and by simulation, "
+        "including a backlash case. Specification: [tune] section of the configuration."))
+    _fig(st, "tuning_robustness.png", plot_robustness(summaries))
+    _fig(st, "tuning_responses.png", plot_runs(runs))
+    cols = ("max_pole_magnitude_over_set", "min_damping_over_set",
+            "min_damping_all_modes_over_set", "overshoot_pct", "settling_time_s",
+            "peak_shaft_torque_Nm", "S_un_peak_db", "verified")
+    st.section.tables.append(Table(["controller", *cols],
+                                   [[k, *(v.get(cc) for cc in cols)] for k, v in
+                                    summaries.items()], "worst case over the plant set"))
+    paper = res["paper_operating_point"]
+    st.claims.append(Claim(
+        "Title, Sec. IV", "an appropriately tuned GPC is robust to the load-inertia range "
+        "0.5-1.5 and damps the torsional resonance", _verdict(bool(res["found"])),
+        f"tuned: N_p = {st_['Np']}, N_u = {st_['Nu']}, λ = {st_['lam']:.3g}, δ = "
+        f"{st_['delta']:.3g}, T = (1 - {st_['tau']:.3g} z^-1)^{st_['T_order']}: max |z| "
+        f"{res['max_pole_magnitude_over_set']:.4f}, resonant ζ >= "
+        f"{res['min_damping_over_set']:.3f}; the paper's operating point: max |z| "
+        f"{paper['max_pole_magnitude_over_set']:.4f}, ζ >= {paper['min_damping_over_set']:.3f}",
+        "found by search, not by the paper's rules (N_u = 1, long N_p); SI weights"))
+    st.summary = {"settings": st_, "found": res["found"],
+                  **{k: res.get(k) for k in cols if k != "verified"},
+                  "paper_operating_point": {k: paper.get(k) for k in cols},
+                  "pi_baseline": {k: res["pi_baseline"].get(k) for k in cols},
+                  "candidates_evaluated": res["candidates_evaluated"],
+                  "search_time_s": res["search_time_s"]}
+    return st
+
+
 def stage_units(c: Config) -> Stage:
     """Why the weights' units matter: the same λ, δ in SI, rpm and per-unit signals."""
     st = Stage(Section(
@@ -437,7 +487,7 @@ STAGES: list[tuple[str, Callable[[Config], Stage]]] = [
     ("plant", stage_plant), ("fig4", stage_sensitivity), ("fig6", stage_robustness),
     ("fig7", stage_backlash), ("fig8_9", stage_delta), ("trends", stage_trends),
     ("table2", stage_timing), ("gpc_vs_pi", stage_pi), ("drive", stage_drive),
-    ("weight_units", stage_units)]
+    ("weight_units", stage_units), ("robust_tuning", stage_tuning)]
 
 
 @dataclass

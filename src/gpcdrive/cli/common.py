@@ -9,7 +9,6 @@ from __future__ import annotations
 import functools
 import json
 import math
-import os
 import sys
 import tempfile
 import warnings
@@ -22,6 +21,7 @@ import numpy as np
 
 from gpcdrive import config as cfg
 from gpcdrive.errors import GpcdriveError
+from gpcdrive.fileio import atomic_write  # noqa: F401 (re-exported for the commands)
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -124,18 +124,3 @@ def prepare_out_dir(out_dir: str | None) -> Path | None:
             f"--out {out_dir!r} is not a writable directory ({e.strerror})"
         ) from None
     return p
-
-
-def atomic_write(path: Path, data: bytes | str) -> None:
-    """Write a file via a temporary file in the same directory and an atomic rename."""
-    path = Path(path)
-    mode = "wb" if isinstance(data, bytes) else "w"
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, mode) as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise

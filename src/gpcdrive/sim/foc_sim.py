@@ -34,24 +34,15 @@ import numpy as np
 
 from gpcdrive.config import Config
 from gpcdrive.control import foc as f
-from gpcdrive.control import kernels as ck
-from gpcdrive.control.pi import PI_STATE_SIZE, pi_pack
+from gpcdrive.control.pi import PI_STATE_SIZE
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.errors import ConfigError
 from gpcdrive.plant.induction import InductionMachineParams, steady_state_elec
 from gpcdrive.sim import foc_kernel as fk
 from gpcdrive.sim import kernels as sk
-from gpcdrive.sim.mechanics import pack_mechanics
 from gpcdrive.sim.result import SimulationResult
 from gpcdrive.sim.sensors import SENSOR_STATE_SIZE, new_rng, pack_sensor, sensor_init
-from gpcdrive.sim.simulate import (
-    DRIVES,
-    RK4_STABLE_H_W,
-    pi_gains,
-    simulated_plant,
-    steady_state,
-    step_indices,
-)
+from gpcdrive.sim.simulate import DRIVES, mechanics_setup, speed_controller
 
 FLUX_SETTLED_REL = 0.02
 """Magnetisation counts as finished once | |ψ_r| - Ψ_R* | <= 2 % Ψ_R* (unmagnetised start)."""
@@ -146,28 +137,14 @@ def build_foc_scenario(config: Config, design: GPCDesign | None = None,
     """Pack a FOC run of ``config``; ``iq_ext`` (A, one value per period) replaces the speed
     controller by a given q-current reference (current-loop studies)."""
     dc = design_config(config)
-    s, pl = dc["sim"], dc["plant"]
+    s = dc["sim"]
     Ts = dc.Ts
-    p = simulated_plant(dc)
     m = machine(dc)
     st = foc_settings(dc)
     n_sub = s["substeps"]
-    h = Ts / n_sub
-    if p.resonance_rad_s * h > RK4_STABLE_H_W:
-        need = math.ceil(p.resonance_rad_s * Ts / RK4_STABLE_H_W)
-        raise ConfigError(f"sim.substeps = {n_sub} is invalid: allowed >= {need} "
-                          f"(resonance {p.resonance_hz:.4g} Hz needs omega*h <= "
-                          f"{RK4_STABLE_H_W} for RK4)")
-    mp = pack_mechanics(p, pl["backlash_deg"], pl["friction_coulomb_drive_Nm"],
-                        pl["friction_viscous_drive_Nms"], pl["friction_coulomb_load_Nm"],
-                        pl["friction_viscous_load_Nms"])
-    ref_k, ref_v = step_indices(s["steps"], Ts)
-    load_k, load_v = step_indices(s["load_steps"], Ts)
-    at0 = load_v[load_k == 0]
-    M_load0 = float(at0[-1]) if at0.size else 0.0
-    w0 = s["w0"]
-    xm0, M_motor0 = steady_state(p, mp, w0, M_load0)
-    n = int(math.floor(s["t_end"] / Ts + 1e-9)) + 1
+    ms = mechanics_setup(dc)
+    mp, ref_k, ref_v, load_k, load_v = ms.mp, ms.ref_k, ms.ref_v, ms.load_k, ms.load_v
+    M_load0, w0, xm0, M_motor0, n = ms.M_load0, ms.w0, ms.x0, ms.M_motor0, ms.n_steps
 
     psi = st.psi_ref
     magnetised = dc["drive"]["start_magnetised"]
@@ -205,19 +182,8 @@ def build_foc_scenario(config: Config, design: GPCDesign | None = None,
             raise ConfigError(f"iq_ext has shape {iq.shape}: allowed ({n},), one per period")
         coef = np.zeros(2)
         cstate = np.zeros(PI_STATE_SIZE)
-    elif s["controller"] == "gpc":
-        d = dc.design(warn_unstable=False) if design is None else design
-        d.model.check_timebase(Ts)
-        dev = d.rst.deviation_form()
-        coef = ck.rst_pack(dev["gT1"], dev["T"], dev["Gamma"], dev["St"], dev["gTt"])
-        cstate = np.zeros(ck.rst_state_size(coef))
-        kind = sk.CTL_GPC
-        iq = np.zeros(0)
     else:
-        kp, ki = pi_gains(dc)
-        coef = pi_pack(kp, ki, Ts)
-        cstate = np.zeros(PI_STATE_SIZE)
-        kind = sk.CTL_PI
+        kind, coef, cstate = speed_controller(dc, design)
         iq = np.zeros(0)
     if kind != fk.CTL_EXTERNAL:
         lim = st.i_q_max if st.i_q_max is not None else st.i_s_max

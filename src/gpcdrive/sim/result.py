@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import io
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from gpcdrive.analysis.metrics import run_metrics
+from gpcdrive.fileio import atomic_write
 
 CORE_SIGNALS = ("t", "w_ref", "w_drive", "w_load", "w_meas", "M_shaft", "i_sq_ref", "twist")
 UNITS = {"t": "s", "w_ref": "rad/s", "w_drive": "rad/s", "w_load": "rad/s", "w_meas": "rad/s",
@@ -83,7 +82,7 @@ class SimulationResult:
     def to_csv(self, path: str | Path) -> Path:
         """Write :meth:`csv_text` to ``path`` (atomically); returns the path."""
         p = Path(path)
-        _atomic_write(p, self.csv_text().encode())
+        atomic_write(p, self.csv_text().encode())
         return p
 
     def npz_bytes(self) -> bytes:
@@ -98,7 +97,7 @@ class SimulationResult:
     def to_npz(self, path: str | Path) -> Path:
         """Write :meth:`npz_bytes` to ``path`` (atomically); returns the path."""
         p = Path(path)
-        _atomic_write(p, self.npz_bytes())
+        atomic_write(p, self.npz_bytes())
         return p
 
     @classmethod
@@ -121,16 +120,3 @@ class SimulationResult:
         from gpcdrive.report.timeplots import plot_time_response  # noqa: PLC0415
 
         return plot_time_response(self, **kwargs)
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    """Write via a temporary file in the same directory and an atomic rename."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise

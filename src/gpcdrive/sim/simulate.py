@@ -115,9 +115,27 @@ def pi_gains(config: Config) -> tuple[float, float]:
                    bandwidth_hz=pc["bandwidth_hz"], kp=pc["kp"], ki=pc["ki"])
 
 
-def build_scenario(config: Config, design: GPCDesign | None = None) -> Scenario:
-    """Pack the kernel arguments of a two-mass run of ``config`` (see module docstring)."""
-    s, c, pl = config["sim"], config["control"], config["plant"]
+@dataclass(frozen=True)
+class MechanicsSetup:
+    """What every drive model shares: plant, packed mechanics, profiles, steady start."""
+
+    plant: TwoMassParams
+    mp: np.ndarray
+    ref_k: np.ndarray
+    ref_v: np.ndarray
+    load_k: np.ndarray
+    load_v: np.ndarray
+    M_load0: float
+    w0: float
+    x0: np.ndarray
+    M_motor0: float
+    n_steps: int
+
+
+def mechanics_setup(config: Config) -> MechanicsSetup:
+    """Simulated plant (checked against RK4's step limit), packed mechanics, reference and
+    load profiles, and the steady state at ``sim.w0`` of ``config``."""
+    s, pl = config["sim"], config["plant"]
     Ts = config.Ts
     p = simulated_plant(config)
     h = Ts / s["substeps"]
@@ -129,36 +147,50 @@ def build_scenario(config: Config, design: GPCDesign | None = None) -> Scenario:
     mp = pack_mechanics(p, pl["backlash_deg"], pl["friction_coulomb_drive_Nm"],
                         pl["friction_viscous_drive_Nms"], pl["friction_coulomb_load_Nm"],
                         pl["friction_viscous_load_Nms"])
-    ap = sk.act_pack(p.k_T, c["dead_time"], s["current_loop"] == "first_order",
-                     s["current_bandwidth_hz"])
-    sp = pack_sensor(s["encoder_lines"], s["noise_std_rad_s"], Ts)
     ref_k, ref_v = step_indices(s["steps"], Ts)
     load_k, load_v = step_indices(s["load_steps"], Ts)
     load_steps_at_0 = load_v[load_k == 0]
     M_load0 = float(load_steps_at_0[-1]) if load_steps_at_0.size else 0.0
     w0 = s["w0"]
     x0, M_motor0 = steady_state(p, mp, w0, M_load0)
-    i_max = c["i_max"]
-    u0 = M_motor0 / p.k_T
-    if abs(u0) > i_max:
-        raise ConfigError(f"sim.w0 = {w0} is invalid: holding it against friction and load "
-                          f"needs |i_sq| = {abs(u0):.4g} A > control.i_max = {i_max} A")
-    if s["controller"] == "gpc":
+    n = int(math.floor(s["t_end"] / Ts + 1e-9)) + 1
+    return MechanicsSetup(p, mp, ref_k, ref_v, load_k, load_v, M_load0, w0, x0, M_motor0, n)
+
+
+def speed_controller(config: Config, design: GPCDesign | None = None
+                     ) -> tuple[int, np.ndarray, np.ndarray]:
+    """``(kind, coef, state)`` of the speed controller ``sim.controller``: the GPC in RST form
+    (``design`` or ``config.design()``) or the PI baseline of ``[pi]`` (state not initialised:
+    call :func:`gpcdrive.sim.kernels.ctl_init`)."""
+    if config["sim"]["controller"] == "gpc":
         d = config.design(warn_unstable=False) if design is None else design
-        d.model.check_timebase(Ts)
+        d.model.check_timebase(config.Ts)
         dev = d.rst.deviation_form()
         coef = ck.rst_pack(dev["gT1"], dev["T"], dev["Gamma"], dev["St"], dev["gTt"])
-        cstate = np.zeros(ck.rst_state_size(coef))
-        kind = sk.CTL_GPC
-    else:
-        kp, ki = pi_gains(config)
-        coef = pi_pack(kp, ki, Ts)
-        cstate = np.zeros(PI_STATE_SIZE)
-        kind = sk.CTL_PI
-    sk.ctl_init(kind, coef, cstate, w0, u0, -i_max, i_max)
-    n = int(math.floor(s["t_end"] / Ts + 1e-9)) + 1
-    return Scenario(n, s["substeps"], Ts, mp, ap, sp, kind, coef, cstate, ref_k, ref_v, w0,
-                    load_k, load_v, M_load0, x0, 0.0, new_rng(s["seed"]))
+        return sk.CTL_GPC, coef, np.zeros(ck.rst_state_size(coef))
+    kp, ki = pi_gains(config)
+    return sk.CTL_PI, pi_pack(kp, ki, config.Ts), np.zeros(PI_STATE_SIZE)
+
+
+def build_scenario(config: Config, design: GPCDesign | None = None) -> Scenario:
+    """Pack the kernel arguments of a two-mass run of ``config`` (see module docstring)."""
+    s, c = config["sim"], config["control"]
+    Ts = config.Ts
+    ms = mechanics_setup(config)
+    p = ms.plant
+    ap = sk.act_pack(p.k_T, c["dead_time"], s["current_loop"] == "first_order",
+                     s["current_bandwidth_hz"])
+    sp = pack_sensor(s["encoder_lines"], s["noise_std_rad_s"], Ts)
+    i_max = c["i_max"]
+    u0 = ms.M_motor0 / p.k_T
+    if abs(u0) > i_max:
+        raise ConfigError(f"sim.w0 = {ms.w0} is invalid: holding it against friction and load "
+                          f"needs |i_sq| = {abs(u0):.4g} A > control.i_max = {i_max} A")
+    kind, coef, cstate = speed_controller(config, design)
+    sk.ctl_init(kind, coef, cstate, ms.w0, u0, -i_max, i_max)
+    return Scenario(ms.n_steps, s["substeps"], Ts, ms.mp, ap, sp, kind, coef, cstate, ms.ref_k,
+                    ms.ref_v, ms.w0, ms.load_k, ms.load_v, ms.M_load0, ms.x0, 0.0,
+                    new_rng(s["seed"]))
 
 
 def run_scenario_arrays(sc: Scenario) -> np.ndarray:

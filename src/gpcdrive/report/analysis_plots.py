@@ -4,7 +4,6 @@ plot here. Every function returns a :class:`matplotlib.figure.Figure` (no pyplot
 
 from __future__ import annotations
 
-import io
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -14,6 +13,8 @@ from matplotlib.figure import Figure
 from gpcdrive.analysis.robustness import RobustnessResult
 from gpcdrive.analysis.sensitivity import SensitivityResult
 from gpcdrive.analysis.tuning import TuningTable
+from gpcdrive.report.png import figure_png  # noqa: F401 (re-exported)
+from gpcdrive.report.timeplots import plot_comparison
 
 TITLES = {
     "S_un": "actuating-value noise $S_{un}$ (eq. 21)",
@@ -24,13 +25,6 @@ TITLES = {
     "CS": "control sensitivity $C/(1+GC)$",
 }
 UNITS = {"S_un": "dB (A per rad/s)", "CS": "dB (A per rad/s)"}
-
-
-def figure_png(fig: Figure, dpi: int = 120) -> bytes:
-    """The figure as PNG bytes (for atomic writes)."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
-    return buf.getvalue()
 
 
 def plot_sensitivities(results: Mapping[str, SensitivityResult],
@@ -150,24 +144,6 @@ def plot_tuning_table(table: TuningTable, columns: Sequence[str] | None = None) 
 def plot_step_responses(runs: Mapping[str, Any], t_window: tuple[float, float] | None = None
                         ) -> Figure:
     """Motor speed, q-current reference and shaft torque of several runs overlaid (Figs. 8-9:
-    ``{"δ = 0.4": result, ...}`` of :class:`~gpcdrive.sim.result.SimulationResult`)."""
-    fig = Figure(figsize=(6.5, 7.0))
-    axes = fig.subplots(3, 1, sharex=True)
-    first = True
-    for label, r in runs.items():
-        t = r.t
-        sel = slice(None) if t_window is None else (t >= t_window[0]) & (t <= t_window[1])
-        if first:
-            axes[0].plot(t[sel], r.w_ref[sel], "k--", lw=0.8, label="reference")
-            first = False
-        axes[0].plot(t[sel], r.w_drive[sel], lw=1.1, label=label)
-        axes[1].plot(t[sel], r.i_sq_ref[sel], lw=1.0, label=label)
-        axes[2].plot(t[sel], r.M_shaft[sel], lw=1.0, label=label)
-    for ax, lab in zip(axes, ("motor speed (rad/s)", "i_sq* (A)", "shaft torque (Nm)"),
-                       strict=True):
-        ax.set_ylabel(lab)
-        ax.grid(True, lw=0.3)
-    axes[0].legend(fontsize=8)
-    axes[-1].set_xlabel("t (s)")
-    fig.tight_layout()
-    return fig
+    ``{"δ = 0.4": result, ...}`` of :class:`~gpcdrive.sim.result.SimulationResult`); the
+    figure is :func:`gpcdrive.report.timeplots.plot_comparison`."""
+    return plot_comparison(runs, t_window)

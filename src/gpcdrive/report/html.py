@@ -7,7 +7,7 @@ import html
 from dataclasses import dataclass, field
 from typing import Any
 
-from gpcdrive.report.analysis_plots import figure_png as png_bytes  # noqa: F401 (re-export)
+from gpcdrive.report.png import figure_png as png_bytes  # noqa: F401 (re-export)
 
 
 @dataclass

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from gpcdrive.report.analysis_plots import figure_png
+from gpcdrive.report.png import figure_png
 
 __all__ = ["figure_png", "plot_time_response", "plot_comparison"]
 

@@ -26,7 +26,8 @@ from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.design.rst import RST
 from gpcdrive.errors import ParameterError
 from gpcdrive.plant.discrete import DiscreteModel, check_dead_time, discretize
-from gpcdrive.plant.two_mass import TwoMassParams, check_positive
+from gpcdrive.plant.two_mass import TwoMassParams
+from gpcdrive.validate import check_positive
 
 RATIO_PARAMS: tuple[str, ...] = ("J_load", "J_drive", "c_T", "d_T", "k_T")
 """Plant parameters varied by a multiplicative ratio (real / nominal)."""

@@ -47,7 +47,7 @@ from numba import njit
 
 from gpcdrive.errors import ParameterError
 from gpcdrive.plant.induction import InductionMachineParams
-from gpcdrive.plant.two_mass import check_positive
+from gpcdrive.validate import check_positive
 
 # ---- packed controller parameters -----------------------------------------------------------
 (FP_TS, FP_P, FP_RR, FP_LM, FP_KR, FP_LSIG, FP_RSIG, FP_A_EST, FP_KP_I, FP_KI_I, FP_KP_PSI,

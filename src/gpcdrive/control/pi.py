@@ -38,7 +38,8 @@ from gpcdrive.control.rst import _check_limits
 from gpcdrive.design.rst import RST
 from gpcdrive.errors import ParameterError
 from gpcdrive.plant.discrete import DiscreteModel
-from gpcdrive.plant.two_mass import TwoMassParams, check_positive
+from gpcdrive.plant.two_mass import TwoMassParams
+from gpcdrive.validate import check_positive
 
 # coefficient array: [k_p, k_i*Ts]
 PI_KP, PI_KITS = 0, 1

@@ -19,7 +19,6 @@ convolutions of ``n`` dot products of length Np — O(Np·n) work. For ``N_u > 1
 from __future__ import annotations
 
 import math
-import operator
 import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -31,23 +30,9 @@ from gpcdrive import poly
 from gpcdrive.design.rst import RST
 from gpcdrive.errors import ParameterError, UnstableDesignWarning
 from gpcdrive.plant.discrete import DiscreteModel
-from gpcdrive.plant.two_mass import check_positive
+from gpcdrive.validate import check_int, check_positive
 
 MAX_HORIZON = 1_000_000
-
-
-def _check_int(field_name: str, value: object, lo: int, hi: int) -> int:
-    if isinstance(value, bool):
-        raise ParameterError(field_name, value, f"an integer in [{lo}, {hi}]")
-    if isinstance(value, float) and value.is_integer():
-        value = int(value)
-    try:
-        v = operator.index(value)  # type: ignore[arg-type]
-    except TypeError:
-        raise ParameterError(field_name, value, f"an integer in [{lo}, {hi}]") from None
-    if not lo <= v <= hi:
-        raise ParameterError(field_name, value, f"an integer in [{lo}, {hi}]")
-    return v
 
 
 def t_filter(tau: float, order: int) -> np.ndarray:
@@ -55,7 +40,7 @@ def t_filter(tau: float, order: int) -> np.ndarray:
     t = float(tau) if not isinstance(tau, bool) else math.nan
     if not (math.isfinite(t) and 0.0 <= t < 1.0):
         raise ParameterError("gpc.tau", tau, "a number in [0, 1)")
-    n = _check_int("gpc.T_order", order, 0, 20)
+    n = check_int("gpc.T_order", order, 0, 20)
     return poly.mul(*([[1.0, -t]] * n)) if n else np.array([1.0])
 
 
@@ -156,13 +141,13 @@ class GPCSettings:
     scaling: Scaling = field(default_factory=Scaling)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "N_p", _check_int("gpc.Np", self.N_p, 1, MAX_HORIZON))
+        object.__setattr__(self, "N_p", check_int("gpc.Np", self.N_p, 1, MAX_HORIZON))
         if self.N1 is not None:
-            object.__setattr__(self, "N1", _check_int("gpc.N1", self.N1, 1, self.N_p))
+            object.__setattr__(self, "N1", check_int("gpc.N1", self.N1, 1, self.N_p))
         if self.N2 is not None:
             lo = self.N1 if self.N1 is not None else 1
-            object.__setattr__(self, "N2", _check_int("gpc.N2", self.N2, lo, self.N_p))
-        object.__setattr__(self, "N_u", _check_int("gpc.Nu", self.N_u, 1, MAX_HORIZON))
+            object.__setattr__(self, "N2", check_int("gpc.N2", self.N2, lo, self.N_p))
+        object.__setattr__(self, "N_u", check_int("gpc.Nu", self.N_u, 1, MAX_HORIZON))
         if self.T is None:
             Tp = t_filter(self.tau, self.T_order)
         else:

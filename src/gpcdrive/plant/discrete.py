@@ -11,7 +11,6 @@ zero-order hold and d samples of current-loop / PWM dead time.
 from __future__ import annotations
 
 import math
-import operator
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,22 +18,13 @@ from scipy.linalg import expm
 
 from gpcdrive import poly
 from gpcdrive.errors import ParameterError, TimebaseError
-from gpcdrive.plant.two_mass import TwoMassParams, check_positive
+from gpcdrive.plant.two_mass import TwoMassParams
+from gpcdrive.validate import check_int, check_positive
 
 
 def check_dead_time(value: object, field: str = "control.dead_time") -> int:
-    """Return a dead time in samples as int (integer >= 0), else raise ParameterError."""
-    if isinstance(value, bool):
-        raise ParameterError(field, value, "an integer >= 0 (samples)")
-    if isinstance(value, float) and value.is_integer():
-        value = int(value)
-    try:
-        d = operator.index(value)  # type: ignore[arg-type]
-    except TypeError:
-        raise ParameterError(field, value, "an integer >= 0 (samples)") from None
-    if d < 0 or d > 1000:
-        raise ParameterError(field, value, "an integer in [0, 1000] (samples)")
-    return d
+    """Return a dead time in samples as int (integer in [0, 1000]), else raise ParameterError."""
+    return check_int(field, value, 0, 1000, "samples")
 
 
 @dataclass(frozen=True)

@@ -39,7 +39,7 @@ import numpy as np
 from numba import njit
 
 from gpcdrive.errors import ParameterError
-from gpcdrive.plant.two_mass import check_positive
+from gpcdrive.validate import check_positive
 
 # ---- packed machine parameters (see pack) -----------------------------------------------------
 IP_P, IP_RS, IP_RR, IP_LM, IP_LR, IP_LSIG, IP_KR, IP_RSIG, IP_INV_TAU_R, IP_INV_LSIG = range(10)

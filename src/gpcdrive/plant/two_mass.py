@@ -12,35 +12,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from gpcdrive.errors import ParameterError
-
-
-def check_positive(field: str, value: float) -> float:
-    """Return ``value`` as float if finite and > 0, else raise :class:`ParameterError`."""
-    v = _as_float(field, value)
-    if not v > 0.0:
-        raise ParameterError(field, value, "a finite number > 0")
-    return v
-
-
-def check_nonnegative(field: str, value: float) -> float:
-    """Return ``value`` as float if finite and >= 0, else raise :class:`ParameterError`."""
-    v = _as_float(field, value)
-    if not v >= 0.0:
-        raise ParameterError(field, value, "a finite number >= 0")
-    return v
-
-
-def _as_float(field: str, value: object) -> float:
-    if isinstance(value, bool):
-        raise ParameterError(field, value, "a finite number")
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ParameterError(field, value, "a finite number") from None
-    if not math.isfinite(v):
-        raise ParameterError(field, value, "a finite number")
-    return v
+from gpcdrive.validate import check_nonnegative, check_positive
 
 
 @dataclass(frozen=True)

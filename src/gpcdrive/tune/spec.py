@@ -22,7 +22,8 @@ import numpy as np
 from gpcdrive.design.gpc import GPCSettings
 from gpcdrive.errors import ParameterError
 from gpcdrive.plant.discrete import check_dead_time
-from gpcdrive.plant.two_mass import TwoMassParams, check_nonnegative, check_positive
+from gpcdrive.plant.two_mass import TwoMassParams
+from gpcdrive.validate import check_nonnegative, check_positive
 
 # ---- the uncertainty set -----------------------------------------------------------------
 

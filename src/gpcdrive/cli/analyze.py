@@ -222,7 +222,7 @@ def _text(s: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-@click.command()
+@click.command(short_help="Sensitivities (eqs. 20-22), J_load robustness (Fig. 6), tuning.")
 @config_options
 @output_options
 @click.option("--tune", "tune", multiple=True, metavar="PARAM=V1,V2,...",

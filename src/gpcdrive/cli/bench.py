@@ -28,7 +28,8 @@ def _parse_np(text: str) -> list[int]:
     return vals
 
 
-@click.command("bench")
+@click.command("bench",
+               short_help="Time the design and one step of both runtime forms vs Np.")
 @config_options
 @click.option("--np", "np_text", default="150,200,600,1000", show_default=True,
               help="Prediction horizons to time.")

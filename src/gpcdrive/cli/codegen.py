@@ -20,7 +20,7 @@ from gpcdrive.codegen.c import check_prefix, check_real, design_info, generate_c
 from gpcdrive.errors import GpcdriveError
 
 
-@click.command()
+@click.command(short_help="Generate C99 code of the designed controller (with limitation).")
 @config_options
 @click.option("--out", "out_dir", required=True, metavar="DIR",
               help="Directory for <prefix>.h and <prefix>.c (created if missing).")

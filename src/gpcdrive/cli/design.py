@@ -54,7 +54,7 @@ def _fmt(a: np.ndarray) -> str:
     return "[" + ", ".join(f"{x:.10g}" for x in np.asarray(a)) + "]"
 
 
-@click.command()
+@click.command(short_help="Design the GPC: model, K, R, S, closed-loop poles (or --json).")
 @config_options
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
 @click.option("--require-stable", is_flag=True, help="Exit 1 if the nominal loop is unstable.")

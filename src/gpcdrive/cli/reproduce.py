@@ -44,7 +44,8 @@ def write_reproduction(rep: Reproduction, out: Path) -> list[Path]:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-@click.command("reproduce")
+@click.command("reproduce",
+               short_help="Rebuild the paper's figures, tables and claims: report.html.")
 @config_options
 @click.option("--out", "out_dir", default="gpcdrive-reproduce", show_default=True,
               metavar="DIR", help="Directory for the figures, report.html and summary.json.")

@@ -58,7 +58,7 @@ def write_outputs(result: SimulationResult, out_dir, npz: bool = False) -> list[
     return paths
 
 
-@click.command()
+@click.command(short_help="Simulate one closed-loop run: metrics, CSV + PNG (or --json).")
 @config_options
 @output_options
 @click.option("--npz", is_flag=True, help="Also write sim.npz (all signals + config) to --out.")

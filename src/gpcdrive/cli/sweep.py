@@ -137,7 +137,7 @@ def rows_csv(rows: list[dict[str, Any]], keys: list[str]) -> str:
     return buf.getvalue()
 
 
-@click.command()
+@click.command(short_help="Simulate a grid of config values in parallel: metrics table.")
 @config_options
 @click.option("--grid", "grid_items", multiple=True, metavar="SECTION.KEY=V1,V2,...",
               help="Values of one config key (repeatable; the grid is the cartesian product).")

@@ -71,7 +71,7 @@ def _text(s: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-@click.command()
+@click.command(short_help="Robust auto-tuning over the J_load uncertainty set.")
 @config_options
 @output_options
 @click.option("--workers", type=int, default=None, metavar="N",

@@ -44,7 +44,8 @@ def _cell(c: Any) -> str:
     if isinstance(c, bool):
         return "yes" if c else "no"
     if isinstance(c, float):
-        return f"{c:.4g}"
+        # pole magnitudes near the unit circle need more digits to tell 0.99902 from 1.00006
+        return f"{c:.6g}" if abs(abs(c) - 1.0) < 0.01 else f"{c:.4g}"
     return html.escape(str(c))
 
 

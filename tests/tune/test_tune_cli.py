@@ -2,9 +2,12 @@
 
 import json
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
+import gpcdrive as g
+from gpcdrive import config as cfg
 from gpcdrive.cli.main import cli
 
 TINY = ["--set", "tune.samples=16", "--set", "tune.refine_budget=6", "--set",
@@ -41,7 +44,7 @@ def test_out_writes_report(tmp_path):
     r = CliRunner().invoke(cli, ["tune", "--quiet", "--out", str(out), *TINY])
     assert r.exit_code in (0, 1), r.output
     for name in ("tune.json", "report.html", "pareto.png", "responses.png", "robustness.png",
-                 "pareto.csv"):
+                 "pareto.csv", "tuned.toml"):
         assert (out / name).stat().st_size > 0
     html = (out / "report.html").read_text()
     assert "paper operating point" in html and "PI baseline" in html
@@ -63,3 +66,21 @@ def test_bad_input_exit_2(args, field):
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("error:") and field in lines[0]
     assert "Traceback" not in r.output
+
+
+def test_tuned_config_reproduces_the_tuned_design(tmp_path):
+    # tuned.toml is a complete config: designing from it gives the settings tune.json reports
+    # and the same closed-loop poles as the core computes for those settings directly
+    out = tmp_path / "t"
+    r = CliRunner().invoke(cli, ["tune", "--quiet", "--out", str(out), *TINY])
+    assert r.exit_code in (0, 1), r.output
+    s = json.loads((out / "tune.json").read_text())["settings"]
+    c = cfg.load(out / "tuned.toml")
+    assert (c["gpc"]["Np"], c["gpc"]["Nu"], c["gpc"]["T_order"]) == (s["Np"], s["Nu"],
+                                                                     s["T_order"])
+    d = c.design(warn_unstable=False)
+    model = g.discretize(g.TwoMassParams.kiel2010(), 1 / 3000, 1)
+    ref = g.design_gpc(model, g.GPCSettings(N_p=s["Np"], N_u=s["Nu"], lam=s["lam"],
+                                            delta=c["gpc"]["delta"], tau=s["tau"],
+                                            T_order=s["T_order"]), warn_unstable=False)
+    assert np.allclose(np.sort(np.abs(d.rst.poles())), np.sort(np.abs(ref.rst.poles())))

@@ -102,9 +102,22 @@ def tune(config_path: str | None, preset: str | None, overrides: tuple[str, ...]
         click.echo(_text(s))
         if out is not None:
             click.echo(f"wrote      {out / 'tune.json'}, {out / 'report.html'}, "
-                       f"{out / 'pareto.png'}, {out / 'responses.png'}")
+                       f"{out / 'pareto.png'}, {out / 'responses.png'}, "
+                       f"{out / 'tuned.toml'} (use with --config)")
     if not s["found"]:
         sys.exit(EXIT_FAILED)
+
+
+def tuned_config(c: Any, problem: TuneProblem, cand: dict[str, Any]) -> Any:
+    """The configuration ``c`` with its ``[gpc]`` section set to the tuned candidate, ready
+    for ``--config`` of every other command (SI weights; explicit δ(j) for a δ ramp)."""
+    st = problem.space.settings(cand, c["control"]["dead_time"])
+    delta = list(st.delta) if isinstance(st.delta, tuple) else st.delta
+    return c.with_overrides({"gpc.Np": st.N_p, "gpc.Nu": st.N_u, "gpc.lam": st.lam,
+                             "gpc.delta": delta, "gpc.tau": cand["tau"],
+                             "gpc.T_order": int(cand["T_order"]),
+                             "gpc.T": None, "gpc.N1": None, "gpc.N2": None,
+                             "gpc.scaling": "si"})
 
 
 def _write_outputs(out: Any, s: dict[str, Any], problem: TuneProblem, c: Any) -> None:
@@ -123,6 +136,7 @@ def _write_outputs(out: Any, s: dict[str, Any], problem: TuneProblem, c: Any) ->
             {"gpcdrive": __version__,
              "generated": datetime.now(UTC).isoformat(timespec="seconds")}),
         "tune.json": json.dumps(jsonable(s), indent=1, allow_nan=False),
+        "tuned.toml": tuned_config(c, problem, cand).to_toml(),
     }
     for name, data in files.items():
         atomic_write(out / name, data)

@@ -98,3 +98,14 @@ def test_bench_json():
     assert all(x["t_rst_us"] > 0 and x["t_time_domain_us"] > 0 for x in rows)
     r = CliRunner().invoke(cli, ["bench", "--np", "0,x"])
     assert r.exit_code == 2
+
+
+def test_simulate_require_stable_exit_codes():
+    # the default design is unstable for J_load ratio 0.5 (max |z| = 1.0008, see Fig. 6 stage):
+    # the run diverges and --require-stable turns that into exit 1; the nominal run exits 0
+    args = ["simulate", "--json", "--require-stable", "--set", "sim.t_end=2.0",
+            "--set", "sim.steps=[[0.02, 50.0]]"]
+    bad = CliRunner().invoke(cli, [*args, "--set", "sim.J_load_ratio=0.5"])
+    assert bad.exit_code == 1 and json.loads(bad.stdout)["stable"] is False
+    good = CliRunner().invoke(cli, args)
+    assert good.exit_code == 0 and json.loads(good.stdout)["stable"] is True

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import sys
 from typing import Any
 
 import click
 
 from gpcdrive.cli.common import (
+    EXIT_FAILED,
     atomic_write,
     config_options,
     echo_json,
@@ -62,9 +64,12 @@ def write_outputs(result: SimulationResult, out_dir, npz: bool = False) -> list[
 @config_options
 @output_options
 @click.option("--npz", is_flag=True, help="Also write sim.npz (all signals + config) to --out.")
+@click.option("--require-stable", is_flag=True,
+              help="Exit 1 if the run's stability verdict is false.")
 @handle_errors
 def simulate(config_path: str | None, preset: str | None, overrides: tuple[str, ...],
-             as_json: bool, out_dir: str | None, quiet: bool, npz: bool) -> None:
+             as_json: bool, out_dir: str | None, quiet: bool, npz: bool,
+             require_stable: bool) -> None:
     """Simulate the closed loop of a configuration and print its step metrics (or --json).
 
     Keys besides the core ones: plant.backlash_deg, sim.t_end, sim.w0, sim.steps,
@@ -78,8 +83,9 @@ def simulate(config_path: str | None, preset: str | None, overrides: tuple[str, 
     files = write_outputs(result, out, npz) if out is not None else []
     if as_json:
         echo_json({**m, "files": files})
-        return
-    if not quiet:
+    elif not quiet:
         click.echo(metrics_table(m))
         for f in files:
             click.echo(f"wrote {f}")
+    if require_stable and not m["stable"]:
+        sys.exit(EXIT_FAILED)

@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from cli_assert import assert_bad_input
 from click.testing import CliRunner
 
 from gpcdrive import config as cfg
@@ -81,11 +82,7 @@ def test_out_dir_files(tmp_path):
     (["--set", "analysis.ratio_min=0"], "analysis.ratio_min"),
 ])
 def test_bad_input_exit_2_one_line(args, needle):
-    r = _run(*args)
-    assert r.exit_code == 2
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error:") and needle in lines[0]
-    assert "Traceback" not in r.output
+    assert_bad_input(_run(*args), needle)
 
 
 def test_out_not_a_directory(tmp_path):

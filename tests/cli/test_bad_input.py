@@ -1,6 +1,7 @@
 """Issue 6: invalid configurations and overrides give exit 2 and exactly one line, no traceback."""
 
 import pytest
+from cli_assert import assert_bad_input
 from click.testing import CliRunner
 
 from gpcdrive.cli.main import cli
@@ -58,22 +59,12 @@ BAD_FILES = [
 ]
 
 
-def _one_line_exit_2(result, needle):
-    assert result.exit_code == 2, (result.exit_code, result.output)
-    assert result.stdout == ""
-    err = result.stderr.strip().splitlines()
-    assert len(err) == 1, err
-    assert err[0].startswith("error: ")
-    assert needle in err[0], err[0]
-    assert "Traceback" not in result.output
-
-
 @pytest.mark.parametrize("command", [["config", "show"], ["design", "--json"],
                                      ["simulate", "--json"], ["analyze", "--json"]])
 @pytest.mark.parametrize("override,needle", BAD_OVERRIDES)
 def test_bad_override(command, override, needle):
     r = CliRunner().invoke(cli, [*command, "--set", override])
-    _one_line_exit_2(r, needle)
+    assert_bad_input(r, needle)
 
 
 @pytest.mark.parametrize("text,needle", BAD_FILES)
@@ -81,14 +72,14 @@ def test_bad_config_file(tmp_path, text, needle):
     f = tmp_path / "c.toml"
     f.write_text(text)
     r = CliRunner().invoke(cli, ["design", "--config", str(f)])
-    _one_line_exit_2(r, needle)
+    assert_bad_input(r, needle)
 
 
 def test_config_and_preset_exclusive(tmp_path):
     f = tmp_path / "c.toml"
     f.write_text("")
     r = CliRunner().invoke(cli, ["design", "--config", str(f), "--preset", "kiel2010"])
-    _one_line_exit_2(r, "mutually exclusive")
+    assert_bad_input(r, "mutually exclusive")
 
 
 def test_count_of_cases():

@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from cli_assert import assert_bad_input
 from click.testing import CliRunner
 
 import gpcdrive as g
@@ -74,12 +75,7 @@ BAD = [
 
 @pytest.mark.parametrize("override,field", BAD)
 def test_bad_input_one_line_exit_2(override, field):
-    r = run("design", "--json", "--set", override)
-    assert r.exit_code == 2, r.output
-    assert r.stdout == ""
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: ") and field in lines[0]
-    assert "Traceback" not in r.stderr
+    assert_bad_input(run("design", "--json", "--set", override), field)
 
 
 def test_did_you_mean():

@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from cli_assert import assert_bad_input
 from click.testing import CliRunner
 
 import gpcdrive.config as cfg
@@ -16,14 +17,6 @@ SHORT = ["--set", "sim.t_end=0.05", "--set", "sim.steps=[[0.005, 41.0], [0.03, 4
          "--set", "gpc.Np=300"]
 REQUIRED = ("overshoot_pct", "settling_time_s", "peak_shaft_torque_Nm", "peak_current_A",
             "final_speed_error", "stable", "steps")
-
-
-def one_line_exit_2(r, needle):
-    assert r.exit_code == 2, (r.exit_code, r.output)
-    assert r.stdout == ""
-    err = r.stderr.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("error: ") and needle in err[0], err
-    assert "Traceback" not in r.output
 
 
 def test_simulate_json_keys_and_files(tmp_path):
@@ -64,13 +57,13 @@ def test_simulate_text_table():
      "sim.substeps"),
 ])
 def test_simulate_bad_input(args, needle):
-    one_line_exit_2(CliRunner().invoke(cli, ["simulate", *SHORT, *args]), needle)
+    assert_bad_input(CliRunner().invoke(cli, ["simulate", *SHORT, *args]), needle)
 
 
 def test_simulate_bad_out_dir(tmp_path):
     f = tmp_path / "file"
     f.write_text("x")
-    one_line_exit_2(CliRunner().invoke(cli, ["simulate", *SHORT, "--out", str(f / "d")]),
+    assert_bad_input(CliRunner().invoke(cli, ["simulate", *SHORT, "--out", str(f / "d")]),
                     "--out")
 
 
@@ -115,7 +108,7 @@ def test_sweep_grid_file_and_list_values(tmp_path):
     (["--grid", "gpc.Np=100", "--out", "/dev/null/sweep"], "--out"),
 ])
 def test_sweep_bad_input(args, needle):
-    one_line_exit_2(CliRunner().invoke(cli, ["sweep", *SHORT, *args]), needle)
+    assert_bad_input(CliRunner().invoke(cli, ["sweep", *SHORT, *args]), needle)
 
 
 def test_batch_parallel_equals_sequential():

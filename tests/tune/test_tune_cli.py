@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from cli_assert import assert_bad_input
 from click.testing import CliRunner
 
 import gpcdrive as g
@@ -61,11 +62,7 @@ def test_out_writes_report(tmp_path):
     (["--workers", "0"], "--workers"),
 ])
 def test_bad_input_exit_2(args, field):
-    r = CliRunner().invoke(cli, ["tune", *args])
-    assert r.exit_code == 2, r.output
-    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error:") and field in lines[0]
-    assert "Traceback" not in r.output
+    assert_bad_input(CliRunner().invoke(cli, ["tune", *args]), field)
 
 
 def test_tuned_config_reproduces_the_tuned_design(tmp_path):

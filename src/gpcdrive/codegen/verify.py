@@ -205,21 +205,26 @@ def plant_commands(model: DiscreteModel, y0: float, w: np.ndarray, noise: np.nda
                                                                          strict=True)]
 
 
+
+def _plant_output(A: list[float], num: list[float], yh: list[float], uh: list[float]) -> float:
+    """y(t) of the harness's plant ``A y = num u`` from the histories (newest first), with
+    the same operations in the same order as the C harness (so the results agree bitwise)."""
+    y = 0.0
+    for j in range(1, len(num)):
+        y += num[j] * uh[j - 1]
+    for i in range(1, len(A)):
+        y -= A[i] * yh[i - 1]
+    return y
+
 def python_closed_loop(rst: RST, i_max: float, model: DiscreteModel, y0: float,
                        w: np.ndarray, noise: np.ndarray, dist: np.ndarray) -> np.ndarray:
     """The harness's closed loop in Python (same operation order), with RSTController."""
     A, num = [float(a) for a in model.A], [float(b) for b in model.num]
-    nA, nN = len(A), len(num)
-    yh = [y0] * 64
-    uh = [0.0] * 64
+    yh, uh = [y0] * 64, [0.0] * 64
     ctl = RSTController(rst, u_max=i_max, y0=y0, u0=0.0)
     out = np.empty((w.size, 2))
     for t in range(w.size):
-        y = 0.0
-        for j in range(1, nN):
-            y += num[j] * uh[j - 1]
-        for i in range(1, nA):
-            y -= A[i] * yh[i - 1]
+        y = _plant_output(A, num, yh, uh)
         u = ctl.step(y + float(noise[t]), float(w[t]))
         yh = [y] + yh[:-1]
         uh = [u + float(dist[t])] + uh[:-1]
@@ -256,11 +261,7 @@ def float_error_bound(rst: RST, i_max: float, model: DiscreteModel, y0: float, w
     dv_max = 0.0
     a_max = 0.0
     for t in range(w.size):
-        y = 0.0
-        for j in range(1, len(num)):
-            y += num[j] * uh[j - 1]
-        for i in range(1, len(A)):
-            y -= A[i] * yh[i - 1]
+        y = _plant_output(A, num, yh, uh)
         s = ctl.state
         sv = k.RST_HIST
         sa, sy = sv + nt, sv + nt + nG
@@ -320,11 +321,7 @@ def float32_closed_loop(rst: RST, i_max: float, model: DiscreteModel, y0: float,
     up = F32(0)
     hi, lo = F32(i_max), -F32(i_max)
     for t in range(w.size):
-        y = 0.0
-        for j in range(1, len(num)):
-            y += num[j] * uh[j - 1]
-        for i in range(1, len(A)):
-            y -= A[i] * yh[i - 1]
+        y = _plant_output(A, num, yh, uh)
         ym, wt = F32(y + float(noise[t])), F32(w[t])
         if form == "increment":
             dy, dw = ym - yp, wt - wp

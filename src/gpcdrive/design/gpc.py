@@ -244,12 +244,6 @@ class GPCDesign:
         m = _Series.of(self.model, self.T, self.N2)
         return m.F_rows(self.N1, self.N2), m.Gamma_rows(self.N1, self.N2)
 
-    def predict_free(self, y_f_hist: np.ndarray, du_f_hist: np.ndarray) -> np.ndarray:
-        """Free response f_j, j = N1..N2, from ``[y_f(t), y_f(t-1), …]`` and
-        ``[Δu_f(t-1), Δu_f(t-2), …]`` (histories at least as long as F and Γ rows)."""
-        F, G = self.free_response_matrices()
-        return F @ np.asarray(y_f_hist)[: F.shape[1]] + G @ np.asarray(du_f_hist)[: G.shape[1]]
-
 
 @dataclass(frozen=True)
 class _Series:

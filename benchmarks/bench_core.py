@@ -2,7 +2,9 @@
 
 Run: ``python benchmarks/bench_core.py [--quick]`` → results/core.json, results/core.md.
 Per-step times are per *Python call* of ``ctl.step(y, w)`` (loop overhead included), both
-forms measured side by side in the same run, interleaved.
+forms measured side by side in the same run by
+:func:`gpcdrive.analysis.tuning.computation_time_table` (also behind ``gpcdrive bench`` and
+Table II of ``gpcdrive reproduce``).
 """
 
 from __future__ import annotations
@@ -10,26 +12,14 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
 from _common import best_of, write
 
 import gpcdrive as g
+from gpcdrive import config
+from gpcdrive.analysis.tuning import computation_time_table
 
 TARGETS = {"rst_ratio_1000_150": 1.1, "rst_step_us": 1.5, "design_ms_1000": 2.0,
            "design_ms_10000": 20.0}
-
-
-def step_time(ctl, n: int, repeat: int) -> float:
-    ys = 40.0 + 0.01 * np.sin(np.arange(n) * 0.01)
-    ys = ys.tolist()
-
-    def loop() -> None:
-        ctl.reset(40.0)
-        step = ctl.step
-        for y in ys:
-            step(y, 40.5)
-
-    return best_of(loop, repeat=repeat) / n
 
 
 def main() -> None:
@@ -55,13 +45,10 @@ def main() -> None:
     n = 20000 if args.quick else 100000
     rep = 3 if args.quick else 7
     step_rows, steps = [], {}
-    for Np in (150, 600, 1000):
-        d = g.design_gpc(model, g.GPCSettings(N_p=Np), warn_unstable=False)
-        r, td = g.RSTController(d, 8.0), g.TimeDomainGPC(d, 8.0)
-        tr = min(step_time(r, n, 1) for _ in range(rep))
-        tt = min(step_time(td, n // 5, 1) for _ in range(rep))
-        steps[Np] = {"rst_us": tr * 1e6, "literal_us": tt * 1e6}
-        step_rows.append([Np, tr * 1e6, tt * 1e6, tt / tr])
+    # the same timing as `gpcdrive bench` and Table II of `gpcdrive reproduce`
+    for r in computation_time_table(config.load(), (150, 600, 1000), n_steps=n, repeat=rep):
+        steps[r["Np"]] = {"rst_us": r["t_rst_us"], "literal_us": r["t_time_domain_us"]}
+        step_rows.append([r["Np"], r["t_rst_us"], r["t_time_domain_us"], r["ratio"]])
 
     ratio = steps[1000]["rst_us"] / steps[150]["rst_us"]
     summary = {

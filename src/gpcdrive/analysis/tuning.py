@@ -211,8 +211,11 @@ def computation_time_table(config: Config, Np_values: Sequence[int], n_steps: in
     For each N_p: design, then time ``n_steps`` calls of ``.step(y, w)`` of
     :class:`RSTController` (exact RST form, cost independent of N_p) and of
     :class:`TimeDomainGPC` (the literal law, free response over the horizon each period),
-    side by side in one run; the measurement is a 40 rad/s speed with a small ripple. Times
-    include the Python call into the numba kernel (about a microsecond). Returns rows with
+    side by side in one run; the measurement is a 40 rad/s speed with a small ripple and the
+    reference is its mean, so the output stays inside the limit. (Under a long saturation the
+    literal law's T-filtered Δu history decays geometrically into subnormal floats and each
+    step becomes 10-20x slower on x86; the RST form's Δu history is a shift register and
+    holds exact zeros.) Times include the Python call into the numba kernel. Returns rows with
     ``Np``, ``t_rst_us``, ``t_time_domain_us``, ``ratio`` and ``time_domain_fraction_of_Ts``.
     """
     if isinstance(n_steps, bool) or int(n_steps) < 1:
@@ -229,8 +232,8 @@ def computation_time_table(config: Config, Np_values: Sequence[int], n_steps: in
         td_ctl = TimeDomainGPC(d, u_max=i_max, y0=w0)
         _time_steps(rst_ctl, y[:10], w0, 1)  # compile / warm up
         _time_steps(td_ctl, y[:10], w0, 1)
-        t_rst = _time_steps(rst_ctl, y, w0 + 1.0, repeat)
-        t_td = _time_steps(td_ctl, y, w0 + 1.0, repeat)
+        t_rst = _time_steps(rst_ctl, y, w0, repeat)
+        t_td = _time_steps(td_ctl, y, w0, repeat)
         rows.append({
             "Np": int(Np), "t_rst_us": t_rst * 1e6, "t_time_domain_us": t_td * 1e6,
             "ratio": t_td / t_rst, "time_domain_fraction_of_Ts": t_td / c.Ts,

@@ -527,6 +527,16 @@ class Config:
         """The GPC design of this configuration."""
         return design_gpc(self.model(), self.gpc_settings(), warn_unstable=warn_unstable)
 
+    def simulate(self, design: GPCDesign | None = None):  # -> SimulationResult
+        """The closed-loop run of ``[sim]`` (``design`` replaces :meth:`design` for the GPC).
+
+        The config-driven entry point every caller uses; the object API below it is
+        :func:`gpcdrive.sim.simulate.simulate`.
+        """
+        from gpcdrive.sim.simulate import simulate  # noqa: PLC0415  (layering moves in #12)
+
+        return simulate(self, design)
+
 
 def _toml_value(v: Any) -> str:
     if isinstance(v, bool):

@@ -1,22 +1,62 @@
-"""``gpcdrive`` entry point: the command group and the registration of every command."""
+"""``gpcdrive`` entry point: the command group and the registration of every command.
+
+Commands are loaded lazily: ``gpcdrive --help`` imports no command module; running a
+command imports only its own module (and what it needs).
+"""
 
 from __future__ import annotations
+
+import importlib
+from typing import Any
 
 import click
 
 from gpcdrive import __version__
-from gpcdrive.cli.analyze import analyze
-from gpcdrive.cli.bench import bench
-from gpcdrive.cli.codegen import codegen
-from gpcdrive.cli.config_cmd import config_group
-from gpcdrive.cli.design import design
-from gpcdrive.cli.reproduce import reproduce_cmd
-from gpcdrive.cli.simulate import simulate
-from gpcdrive.cli.sweep import sweep
-from gpcdrive.cli.tune import tune
+
+COMMANDS: dict[str, str] = {
+    # name: "module:attribute" (module under gpcdrive.cli); one line per command
+    "design": "design:design",
+    "config": "config_cmd:config_group",
+    "codegen": "codegen:codegen",
+    "analyze": "analyze:analyze",
+    "reproduce": "reproduce:reproduce_cmd",
+    "bench": "bench:bench",
+    "tune": "tune:tune",
+    "simulate": "simulate:simulate",
+    "sweep": "sweep:sweep",
+    # further commands register here, one line each
+}
+
+SHORT_HELP: dict[str, str] = {
+    "design": "Design the GPC: model, K, R, S, closed-loop poles (or --json).",
+    "config": "Show configurations and presets.",
+    "codegen": "Generate the C controller (header + source).",
+    "analyze": "Sensitivities (eqs. 20-22) and robustness (Fig. 6).",
+    "reproduce": "Rebuild the paper's figures and tables with a claim-by-claim report.",
+    "bench": "Design and per-step time vs Np on this machine.",
+    "tune": "Robust auto-tuning over the J_load set.",
+    "simulate": "Simulate one closed-loop run: metrics, CSV + PNG (or --json).",
+    "sweep": "Batch of simulations over a parameter grid, in parallel.",
+}
+"""One-line help shown by ``gpcdrive --help`` without importing the command modules."""
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class LazyGroup(click.Group):
+    """A click group whose commands are imported on first use."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted(COMMANDS)
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        spec = COMMANDS.get(cmd_name)
+        if spec is None:
+            return None
+        mod, attr = spec.split(":")
+        cmd: click.Command = getattr(importlib.import_module(f"gpcdrive.cli.{mod}"), attr)
+        return cmd
+
+
+@click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="gpcdrive")
 def cli() -> None:
     """gpcdrive: GPC speed control for drives with resonant two-mass loads.
@@ -27,16 +67,14 @@ def cli() -> None:
     """
 
 
-cli.add_command(design)
-cli.add_command(config_group)
-cli.add_command(codegen)
-cli.add_command(analyze)
-cli.add_command(reproduce_cmd)
-cli.add_command(bench)
-cli.add_command(tune)
-cli.add_command(simulate)
-cli.add_command(sweep)
-# further commands register here, one line each
+def _format_commands(self: click.Group, ctx: click.Context, formatter: Any) -> None:
+    rows = [(name, SHORT_HELP.get(name, "")) for name in self.list_commands(ctx)]
+    if rows:
+        with formatter.section("Commands"):
+            formatter.write_dl(rows)
+
+
+cli.format_commands = _format_commands.__get__(cli)  # type: ignore[method-assign]
 
 
 def main() -> None:

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# The README's test command: install the system tools the tests need (apt-get when root,
+# otherwise print what to install), create the virtual environment, install gpcdrive with its
+# test extra, run pytest. `.ci/run` calls this same script.
+#
+#   bash scripts/test.sh [pytest args...]
+#
+# Environment: VENV (default .venv), CI=true makes a missing tool a test failure (never a skip).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# --- system packages: Debian name -> a command it provides -----------------------------------
+declare -A NEED=(
+    [chromium]=chromium                       # browser tests of `gpcdrive app` (Playwright)
+    [gcc-arm-none-eabi]=arm-none-eabi-gcc     # Cortex-M4F cross build of the generated C
+    [libnewlib-arm-none-eabi]=/usr/lib/arm-none-eabi/newlib/librdimon.a  # semihosting libc
+    [qemu-system-arm]=qemu-system-arm         # runs the Cortex-M4F harness (mps2-an386)
+)
+missing=()
+for pkg in "${!NEED[@]}"; do
+    probe=${NEED[$pkg]}
+    if [[ $probe == /* ]]; then [[ -e $probe ]] || missing+=("$pkg")
+    else command -v "$probe" >/dev/null 2>&1 || missing+=("$pkg"); fi
+done
+if ((${#missing[@]})); then
+    if [[ $(id -u) == 0 ]] && command -v apt-get >/dev/null; then
+        echo "scripts/test.sh: installing ${missing[*]}" >&2
+        apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+            "${missing[@]}" >/dev/null
+    else
+        echo "scripts/test.sh: missing system packages: ${missing[*]}" >&2
+        echo "  install them with: sudo apt-get install ${missing[*]}" >&2
+        echo "  (without them the browser/ARM tests fail under CI=true)" >&2
+    fi
+fi
+
+# --- virtual environment, project, tests ----------------------------------------------------
+VENV=${VENV:-.venv}
+[[ -x $VENV/bin/python ]] || python3 -m venv "$VENV"
+. "$VENV/bin/activate"
+python -m pip install -q --upgrade pip
+python -m pip install -q '.[test]'
+python -m pytest "$@"

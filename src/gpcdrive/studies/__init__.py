@@ -1,0 +1,1 @@
+"""Library work shared by the CLI, the report and the app: summaries, studies, boundaries."""

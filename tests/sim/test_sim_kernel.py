@@ -119,9 +119,9 @@ def test_rk4_is_fourth_order(rng):
     errs = []
     for sub in (2, 4, 8, 16):
         x, xe = np.array([1.0, 0.5, 0.003]), np.array([1.0, 0.5, 0.003])
-        ast, work, e = np.zeros(sk.act_state_size(ap)), np.empty((5, 3)), 0.0
+        ast, e = np.zeros(sk.act_state_size(ap)), 0.0
         for uk in u:
-            sk.integrate_period(x, ap, ast, uk, 0.0, mp, Ts, sub, work)
+            sk.integrate_period(x, ap, ast, uk, 0.0, mp, Ts, sub)
             xe = Phi @ xe + Gam[:, 0] * uk
             e = max(e, np.max(np.abs(x - xe)))
         errs.append(e)
@@ -144,13 +144,13 @@ def test_actuator_timing_is_the_design_model(dead_time):
     ap = sk.act_pack(p.k_T, dead_time, False)
     ast = np.zeros(sk.act_state_size(ap))
     sk.act_init(ap, ast, 0.0)
-    x, work = np.zeros(3), np.empty((5, 3))
+    x = np.zeros(3)
     n = 60
     y = np.empty(n)
     for k in range(n):
         y[k] = x[0]
         ud = sk.act_push(ap, ast, 1.0)
-        sk.integrate_period(x, ap, ast, ud, 0.0, mp, c.Ts, 10, work)
+        sk.integrate_period(x, ap, ast, ud, 0.0, mp, c.Ts, 10)
     # rtol 1e-5: the run starts at theta = 0, where shaft_torque drops d_T*dw (xfail below,
     # measured 2.5e-6 relative); a timing error of one sample would be ~100 %
     np.testing.assert_allclose(y, c.model().step_response(n), rtol=1e-5, atol=1e-12)
@@ -167,7 +167,7 @@ def python_loop(c):
         ctl = PIController(kp, ki, c.Ts, u_max=ci["i_max"], y0=s["w0"])
     ast = np.zeros(sk.act_state_size(sc.ap))
     sk.act_init(sc.ap, ast, 0.0)
-    x, work = sc.x0.copy(), np.empty((5, 3))
+    x = sc.x0.copy()
     u_out, w_out = np.empty(sc.n_steps), np.empty(sc.n_steps)
     for k in range(sc.n_steps):
         w = sk.profile_value(sc.ref_k, sc.ref_v, sc.w0, k)
@@ -175,7 +175,7 @@ def python_loop(c):
         u = ctl.step(x[0], w)
         u_out[k] = u
         ud = sk.act_push(sc.ap, ast, u)
-        sk.integrate_period(x, sc.ap, ast, ud, 0.0, sc.mp, sc.Ts, sc.substeps, work)
+        sk.integrate_period(x, sc.ap, ast, ud, 0.0, sc.mp, sc.Ts, sc.substeps)
     return w_out, u_out
 
 

@@ -18,11 +18,11 @@ from gpcdrive.sim.mechanics import friction, pack_mechanics
 
 
 def free_run(mp, x0, h, n):
-    x, work = np.array(x0, float), np.empty((5, 3))
+    x = np.array(x0, float)
     xs = np.empty((n + 1, 3))
     xs[0] = x
     for i in range(n):
-        sk.rk4_period(x, 0.0, 0.0, 0.0, 0.0, mp, h, work)
+        sk.rk4_period(x, 0.0, 0.0, 0.0, 0.0, mp, h)
         xs[i + 1] = x
     return xs
 
@@ -128,7 +128,7 @@ def test_motor_angle_increment_is_rk4_of_phi():
     k3 = f(z + h / 2 * k2)
     k4 = f(z + h * k3)
     z1 = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    x, work = z[:3].copy(), np.empty((5, 3))
-    dphi = sk.rk4_period(x, p.k_T * u, p.k_T * u, p.k_T * u, 0.0, mp, h, work)
+    x = z[:3].copy()
+    dphi = sk.rk4_period(x, p.k_T * u, p.k_T * u, p.k_T * u, 0.0, mp, h)
     np.testing.assert_allclose(x, z1[:3], rtol=1e-13)
     assert dphi == pytest.approx(z1[3], rel=1e-13)

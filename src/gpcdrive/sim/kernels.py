@@ -152,12 +152,8 @@ def rk4_scalar(w_d, w_l, th, M_a, M_b, M_c, M_load, mp, h):
 
 
 @njit(cache=True)
-def rk4_period(x, M_a, M_b, M_c, M_load, mp, h, work):
-    """Array form of :func:`rk4_scalar`: advances ``x`` in place, returns Δphi (rad).
-
-    ``work`` (a (5, 3) scratch array) is unused; kept for the call signature of
-    :func:`gpcdrive.sim.mechanics.two_mass_rk4`.
-    """
+def rk4_period(x, M_a, M_b, M_c, M_load, mp, h):
+    """Array form of :func:`rk4_scalar`: advances ``x`` in place, returns Δphi (rad)."""
     w_d, w_l, th, dphi = rk4_scalar(x[0], x[1], x[2], M_a, M_b, M_c, M_load, mp, h)
     x[0] = w_d
     x[1] = w_l
@@ -166,11 +162,8 @@ def rk4_period(x, M_a, M_b, M_c, M_load, mp, h, work):
 
 
 @njit(cache=True)
-def integrate_period(x, ap, ast, u_d, M_load, mp, Ts, substeps, work):
-    """Advance the mechanics one control period with current reference u_d held; returns Δphi.
-
-    ``work`` is unused (kept for call compatibility; pass any float64 array).
-    """
+def integrate_period(x, ap, ast, u_d, M_load, mp, Ts, substeps):
+    """Advance the mechanics one control period with current reference u_d held; returns Δphi."""
     h = Ts / substeps
     dphi = 0.0
     w_d, w_l, th = x[0], x[1], x[2]
@@ -260,5 +253,5 @@ def run_two_mass(n_steps, substeps, Ts, mp, ap, sp, kind, coef, cstate, ref_k, r
         u_d = act_push(ap, ast, u)
         out[SIG_I_SQ, k] = u_d if ap[ACT_MODE] == ACT_DEADTIME else ast[AS_I]
         out[SIG_M_LOAD, k] = m_load
-        phi += integrate_period(x, ap, ast, u_d, m_load, mp, Ts, substeps, x)
+        phi += integrate_period(x, ap, ast, u_d, m_load, mp, Ts, substeps)
     return phi

@@ -74,25 +74,3 @@ def two_mass_deriv(x, M_motor, M_load, mp, dx):
     dx[0] = (M_motor - ms - fd) / mp[MJ_DRIVE]
     dx[1] = (ms - M_load - fl) / mp[MJ_LOAD]
     dx[2] = dw
-
-
-@njit(cache=True)
-def two_mass_rk4(x, M_motor, M_load, mp, h, work):
-    """One RK4 step of length h (s) with inputs held; ``work`` is a (5, 3) scratch array."""
-    k1 = work[0]
-    k2 = work[1]
-    k3 = work[2]
-    k4 = work[3]
-    xt = work[4]
-    two_mass_deriv(x, M_motor, M_load, mp, k1)
-    for i in range(3):
-        xt[i] = x[i] + 0.5 * h * k1[i]
-    two_mass_deriv(xt, M_motor, M_load, mp, k2)
-    for i in range(3):
-        xt[i] = x[i] + 0.5 * h * k2[i]
-    two_mass_deriv(xt, M_motor, M_load, mp, k3)
-    for i in range(3):
-        xt[i] = x[i] + h * k3[i]
-    two_mass_deriv(xt, M_motor, M_load, mp, k4)
-    for i in range(3):
-        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])

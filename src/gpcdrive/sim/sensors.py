@@ -9,7 +9,8 @@ The controller sees only the measured motor speed ``w_meas`` (rad/s)::
 revolution as the counter sees them (give 4 × the line count for x4 quadrature decoding).
 ``n(k)`` is Gaussian white noise of standard deviation ``noise_std`` (rad/s) from a
 self-contained splitmix64 generator (Box–Muller), so a run is reproducible from its seed and
-every scenario of a parallel batch owns its generator state (a length-2 uint64 array).
+every scenario of a parallel batch owns its generator state (a uint64 array of length
+:data:`RNG_STATE_SIZE` = 1, the splitmix64 counter).
 
 Parameters are packed in a float64 array (:func:`pack_sensor`); the sensor's running state (the
 last encoder count) is a float64 array of length :data:`SENSOR_STATE_SIZE`.

@@ -1,0 +1,43 @@
+site_name: gpcdrive
+site_description: Generalized Predictive speed control for drives with resonant two-mass loads
+docs_dir: docs
+site_dir: build/site
+strict: true
+theme:
+  name: readthedocs
+nav:
+  - Home: index.md
+  - Core (plant, GPC, RST, runtime): design.md
+  - Simulation: simulation.md
+  - Analysis: analysis.md
+  - Induction-machine drive: foc.md
+  - C code: codegen.md
+  - Tuning: tuning.md
+  - API reference:
+      - Plant: api/plant.md
+      - Design: api/design.md
+      - Runtime control: api/control.md
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [src]
+          options:
+            docstring_style: numpy
+            show_source: false
+            show_root_heading: true
+            heading_level: 2
+            merge_init_into_class: true
+validation:
+  nav:
+    omitted_files: warn
+    not_found: warn
+  links:
+    not_found: warn
+    anchors: warn
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The README's test command: install the system tools the tests need (apt-get when root,
-# otherwise print what to install), create the virtual environment, install gpcdrive with its
-# test extra, run pytest. `.ci/run` calls this same script.
+# otherwise print what to install), create the virtual environment, build the sdist and the
+# wheel (from the sdist), install the wheel with its test
+# extra, run pytest on it. `.ci/run` calls this same script.
 #
 #   bash scripts/test.sh [pytest args...]
 #
@@ -39,6 +40,11 @@ fi
 VENV=${VENV:-.venv}
 [[ -x $VENV/bin/python ]] || python3 -m venv "$VENV"
 . "$VENV/bin/activate"
-python -m pip install -q --upgrade pip
-python -m pip install -q '.[test]'
+python -m pip install -q --upgrade pip build
+# build the sdist, then the wheel from the sdist (proves both), and test the installed wheel
+rm -rf dist
+python -m build -q --outdir dist . >/dev/null
+wheel=$(ls dist/gpcdrive-*.whl)
+python -m pip install -q --force-reinstall --no-deps "$wheel"
+python -m pip install -q "$wheel[test]"
 python -m pytest "$@"

@@ -5,32 +5,50 @@ The chain of the paper (Hoffmann, Thomsen, Fuchs, 2010)::
     TwoMassParams ──discretize──► DiscreteModel ──design_gpc──► GPCDesign ──► RST
                                                                    │
                                                  RSTController / TimeDomainGPC (runtime)
+
+The public names below are imported lazily (PEP 562): ``import gpcdrive`` loads none of
+numba, python-control or matplotlib; ``gpcdrive.RSTController`` imports its module on first
+access. To export a name, add one line ``"Name": "gpcdrive.module"`` to ``_EXPORTS``.
 """
 
-from gpcdrive.control.rst import RSTController, TimeDomainGPC
-from gpcdrive.design.gpc import GPCDesign, GPCSettings, Scaling, design_gpc, t_filter
-from gpcdrive.design.rst import RST
-from gpcdrive.errors import ConfigError, GpcdriveError, ParameterError, UnstableDesignWarning
-from gpcdrive.plant.discrete import DiscreteModel, discretize
-from gpcdrive.plant.two_mass import TwoMassParams
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "RST",
-    "ConfigError",
-    "DiscreteModel",
-    "GPCDesign",
-    "GPCSettings",
-    "GpcdriveError",
-    "ParameterError",
-    "RSTController",
-    "Scaling",
-    "TimeDomainGPC",
-    "TwoMassParams",
-    "UnstableDesignWarning",
-    "__version__",
-    "design_gpc",
-    "discretize",
-    "t_filter",
-]
+_EXPORTS: dict[str, str] = {
+    # public name: module that defines it (one line per name)
+    "RSTController": "gpcdrive.control.rst",
+    "TimeDomainGPC": "gpcdrive.control.rst",
+    "GPCDesign": "gpcdrive.design.gpc",
+    "GPCSettings": "gpcdrive.design.gpc",
+    "Scaling": "gpcdrive.design.gpc",
+    "design_gpc": "gpcdrive.design.gpc",
+    "t_filter": "gpcdrive.design.gpc",
+    "RST": "gpcdrive.design.rst",
+    "ConfigError": "gpcdrive.errors",
+    "GpcdriveError": "gpcdrive.errors",
+    "ParameterError": "gpcdrive.errors",
+    "UnstableDesignWarning": "gpcdrive.errors",
+    "DiscreteModel": "gpcdrive.plant.discrete",
+    "discretize": "gpcdrive.plant.discrete",
+    "TwoMassParams": "gpcdrive.plant.two_mass",
+}
+
+__all__ = sorted([*_EXPORTS, "__version__"])
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'gpcdrive' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # cache: the next access is a plain attribute lookup
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_EXPORTS})
+

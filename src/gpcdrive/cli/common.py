@@ -7,8 +7,6 @@ Exit codes: 0 ok, 1 computed but failed (e.g. ``--require-stable`` on an unstabl
 from __future__ import annotations
 
 import functools
-import json
-import math
 import sys
 import tempfile
 import warnings
@@ -17,11 +15,11 @@ from pathlib import Path
 from typing import Any
 
 import click
-import numpy as np
 
 from gpcdrive import config as cfg
 from gpcdrive.errors import GpcdriveError
 from gpcdrive.fileio import atomic_write  # noqa: F401 (re-exported for the commands)
+from gpcdrive.jsonio import dumps, jsonable  # noqa: F401 (jsonable re-exported)
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -85,29 +83,9 @@ def _flush_warnings(caught: list[warnings.WarningMessage]) -> None:
             click.echo(msg, err=True)
 
 
-def jsonable(x: Any) -> Any:
-    """Convert numpy values/arrays (and complex numbers as [re, im]) to JSON types."""
-    if isinstance(x, dict):
-        return {str(k): jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return jsonable(x.tolist())
-    if isinstance(x, complex | np.complexfloating):
-        return [float(x.real), float(x.imag)]
-    if isinstance(x, np.bool_):
-        return bool(x)
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, float | np.floating):
-        v = float(x)
-        return v if math.isfinite(v) else None
-    return x
-
-
 def echo_json(obj: Any) -> None:
     """Print one JSON object on stdout."""
-    click.echo(json.dumps(jsonable(obj), allow_nan=False))
+    click.echo(dumps(obj))
 
 
 def prepare_out_dir(out_dir: str | None) -> Path | None:

@@ -168,6 +168,12 @@ SCHEMA: dict[str, dict[str, Field]] = {
                     lo=0.0, lo_open=True, optional=True),
         "ki": Field("float", None, "tuning = 'explicit': integral gain", "A/rad", lo=0.0,
                     optional=True),
+        "lowpass_hz": nonneg(0.0, "first-order low-pass on the speed feedback (0: off)", "Hz"),
+        "notch_hz": nonneg(0.0, "notch on the speed feedback, centre (0: off)", "Hz"),
+        "notch_width": pos(0.3, "notch: pole damping zeta_p (wider for larger)"),
+        "notch_depth": Field("float", 0.1, "notch: gain at the centre (zeta_z / zeta_p)",
+                             lo=0.0, hi=1.0, hi_open=True),
+        "prefilter_hz": nonneg(0.0, "first-order reference prefilter (0: off)", "Hz"),
     },
     "analysis": {
         "ratio_min": pos(0.5, "smallest J_load,real / J_load,nominal"),

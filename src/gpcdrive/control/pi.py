@@ -16,6 +16,13 @@ The kernel functions share the state header of :mod:`gpcdrive.control.kernels` (
 U_LO, U_HI, fault flags) and its compute / update / step split, so simulation kernels
 dispatch between GPC and PI with one integer (:func:`gpcdrive.sim.kernels.ctl_step`).
 
+Optional filters (:class:`PIFilters`, off by default) — the ones industrial PI speed loops on
+resonant drives use: a first-order low-pass and/or a notch on the speed feedback, and a
+first-order reference prefilter. Each is a biquad (DC gain 1) run inside :func:`pi_compute`,
+so the law becomes ``e(k) = w_f(k) - y_f(k)`` with the filtered signals; with every filter off
+the coefficient array keeps its two entries and the kernel runs exactly the unfiltered code
+(bit-identical results). :func:`pi_rst` gives the filtered law in RST form.
+
 Tuning (:func:`tune_pi`) on the rigid-body model ``k_T / (J_total s)`` with the small time
 constant ``T_sigma`` (loop delay):
 
@@ -29,10 +36,12 @@ constant ``T_sigma`` (loop delay):
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
+from gpcdrive import poly
 from gpcdrive.control import kernels as k
 from gpcdrive.control.rst import _check_limits
 from gpcdrive.design.rst import RST
@@ -41,17 +50,136 @@ from gpcdrive.plant.discrete import DiscreteModel
 from gpcdrive.plant.two_mass import TwoMassParams
 from gpcdrive.validate import check_positive
 
-# coefficient array: [k_p, k_i*Ts]
+# coefficient array: [k_p, k_i*Ts] (no filters), or with filters
+# [k_p, k_i*Ts, 3 biquads × (b0, b1, b2, a1, a2)]: feedback low-pass, feedback notch, prefilter
 PI_KP, PI_KITS = 0, 1
-# state array: header, integrator I, pending error
+PI_NBASE = 2
+PI_BQ_LP, PI_BQ_NOTCH, PI_BQ_REF = 0, 1, 2
+PI_NBQ = 3
+# state array: header, integrator I, pending error, 3 biquads × (x1, x2, y1, y2)
 PI_I = k.HEADER
 PI_E_PEND = k.HEADER + 1
-PI_STATE_SIZE = k.HEADER + 2
+PI_BQ_STATE = k.HEADER + 2
+PI_STATE_SIZE = k.HEADER + 2 + 4 * PI_NBQ
+
+IDENTITY_BIQUAD = (1.0, 0.0, 0.0, 0.0, 0.0)
 
 
-def pi_pack(kp: float, ki: float, Ts: float) -> np.ndarray:
-    """Coefficient array of the PI kernel: gains k_p (A per rad/s), k_i (A per rad)."""
-    return np.array([kp, ki * Ts], dtype=np.float64)
+@dataclass(frozen=True)
+class PIFilters:
+    """Filters of the PI law; a value of 0 switches a filter off (the default: all off).
+
+    Parameters
+    ----------
+    lowpass_hz : float
+        Corner of the first-order low-pass on the speed feedback (Hz); discretised with the
+        matched pole ``a = exp(-2π f Ts)``: ``y_f(k) = a y_f(k-1) + (1 - a) y(k)``.
+    notch_hz : float
+        Centre of the notch on the speed feedback (Hz): ``(s² + 2 ζ_z ω s + ω²) /
+        (s² + 2 ζ_p ω s + ω²)``, Tustin with pre-warping at ω (exact centre frequency).
+    notch_width : float
+        ζ_p of the notch (> 0; larger: wider).
+    notch_depth : float
+        ζ_z / ζ_p in [0, 1): the notch's gain at its centre (0: infinitely deep).
+    prefilter_hz : float
+        Corner of the first-order reference prefilter (Hz), matched pole like the low-pass.
+
+    Example
+    -------
+    >>> PIFilters(lowpass_hz=200.0).active
+    True
+    """
+
+    lowpass_hz: float = 0.0
+    notch_hz: float = 0.0
+    notch_width: float = 0.3
+    notch_depth: float = 0.1
+    prefilter_hz: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("lowpass_hz", "notch_hz", "prefilter_hz"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0.0):
+                raise ParameterError(f"pi.{name}", v, "a number >= 0 (Hz; 0: off)")
+            object.__setattr__(self, name, float(v))
+        check_positive("pi.notch_width", self.notch_width)
+        d = self.notch_depth
+        if not (isinstance(d, int | float) and math.isfinite(d) and 0.0 <= d < 1.0):
+            raise ParameterError("pi.notch_depth", d, "a number in [0, 1)")
+
+    @property
+    def active(self) -> bool:
+        """Any filter on."""
+        return self.lowpass_hz > 0.0 or self.notch_hz > 0.0 or self.prefilter_hz > 0.0
+
+    def check_nyquist(self, Ts: float) -> None:
+        """Raise :class:`ParameterError` if a corner is not below the Nyquist frequency."""
+        f_nyq = 0.5 / Ts
+        for name in ("lowpass_hz", "notch_hz", "prefilter_hz"):
+            v = getattr(self, name)
+            if v >= f_nyq:
+                raise ParameterError(f"pi.{name}", v, f"a number < Nyquist = {f_nyq:g} Hz "
+                                     "(0: off)")
+
+    def biquads(self, Ts: float) -> tuple[tuple[float, ...], tuple[float, ...],
+                                          tuple[float, ...]]:
+        """``(low-pass, notch, prefilter)`` as biquads ``(b0, b1, b2, a1, a2)`` of
+        ``(b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2)``; identity where off."""
+        self.check_nyquist(Ts)
+        return (first_order_lowpass(self.lowpass_hz, Ts),
+                notch_biquad(self.notch_hz, self.notch_width, self.notch_depth, Ts),
+                first_order_lowpass(self.prefilter_hz, Ts))
+
+
+def first_order_lowpass(f_hz: float, Ts: float) -> tuple[float, ...]:
+    """Matched-pole first-order low-pass of unit DC gain as a biquad (identity for f = 0)."""
+    if f_hz <= 0.0:
+        return IDENTITY_BIQUAD
+    a = math.exp(-2.0 * math.pi * f_hz * Ts)
+    return (1.0 - a, 0.0, 0.0, -a, 0.0)
+
+
+def notch_biquad(f_hz: float, zeta_p: float, depth: float, Ts: float) -> tuple[float, ...]:
+    """Notch ``(s² + 2 depth·ζ_p ω s + ω²)/(s² + 2 ζ_p ω s + ω²)``, Tustin pre-warped at ω
+    (unit DC and Nyquist gain, gain ``depth`` at f); identity for f = 0."""
+    if f_hz <= 0.0:
+        return IDENTITY_BIQUAD
+    w = 2.0 * math.pi * f_hz
+    c = w / math.tan(0.5 * w * Ts)  # pre-warped bilinear constant 2/Ts'
+    zz, zp = depth * zeta_p, zeta_p
+    w2, c2 = w * w, c * c
+    a0 = c2 + 2.0 * zp * w * c + w2
+    b0 = (c2 + 2.0 * zz * w * c + w2) / a0
+    b1 = 2.0 * (w2 - c2) / a0
+    b2 = (c2 - 2.0 * zz * w * c + w2) / a0
+    a1 = b1
+    a2 = (c2 - 2.0 * zp * w * c + w2) / a0
+    return (b0, b1, b2, a1, a2)
+
+
+def pi_pack(kp: float, ki: float, Ts: float, filters: PIFilters | None = None) -> np.ndarray:
+    """Coefficient array of the PI kernel: gains k_p (A per rad/s), k_i (A per rad), and the
+    biquads of ``filters`` if any is active (else just ``[k_p, k_i Ts]``: the unfiltered law).
+    """
+    base = [kp, ki * Ts]
+    if filters is None or not filters.active:
+        return np.array(base, dtype=np.float64)
+    bq = [c for q in filters.biquads(Ts) for c in q]
+    return np.array(base + bq, dtype=np.float64)
+
+
+@njit(cache=True, inline="always")
+def _biquad(coef, state, j, x):
+    """One sample of biquad j (coefficients at PI_NBASE + 5 j, state at PI_BQ_STATE + 4 j)."""
+    c = PI_NBASE + 5 * j
+    s = PI_BQ_STATE + 4 * j
+    y = (coef[c] * x + coef[c + 1] * state[s] + coef[c + 2] * state[s + 1]
+         - coef[c + 3] * state[s + 2] - coef[c + 4] * state[s + 3])
+    state[s + 1] = state[s]
+    state[s] = x
+    state[s + 3] = state[s + 2]
+    state[s + 2] = y
+    return y
 
 
 @njit(cache=True)
@@ -62,6 +190,9 @@ def pi_init(coef, state, y0, u0, u_lo, u_hi):
     state[k.U_LO] = u_lo
     state[k.U_HI] = u_hi
     state[PI_I] = u0
+    if coef.size > PI_NBASE:  # filters in steady state at y0 (each has DC gain 1)
+        for j in range(4 * PI_NBQ):
+            state[PI_BQ_STATE + j] = y0
 
 
 @njit(cache=True)
@@ -70,7 +201,11 @@ def pi_compute(coef, state, y, w):
     if not (math.isfinite(y) and math.isfinite(w)):
         state[k.PENDING] = 2.0
         return state[k.U_PREV]
-    e = w - y
+    if coef.size > PI_NBASE:
+        yf = _biquad(coef, state, PI_BQ_NOTCH, _biquad(coef, state, PI_BQ_LP, y))
+        e = _biquad(coef, state, PI_BQ_REF, w) - yf
+    else:
+        e = w - y
     u = coef[PI_KP] * e + state[PI_I] + coef[PI_KITS] * e
     if not math.isfinite(u):
         state[k.PENDING] = 2.0
@@ -130,11 +265,62 @@ def tune_pi(plant: TwoMassParams, method: str, T_sigma_s: float, a: float = 2.0,
     raise ParameterError("pi.tuning", method, "'symmetric_optimum', 'bandwidth' or 'explicit'")
 
 
+def _bq_polys(q: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """(numerator, denominator) polynomials in z^-1 of a biquad, trailing zeros trimmed."""
+    return poly.as_poly(np.trim_zeros(np.array(q[:3]), "b") if any(q[:3]) else [0.0]), \
+        poly.as_poly(np.trim_zeros(np.array([1.0, q[3], q[4]]), "b"))
+
+
+def pi_polynomials(kp: float, ki: float, Ts: float, filters: PIFilters | None = None
+                   ) -> dict[str, np.ndarray]:
+    """The filtered PI law as one linear difference equation (unsaturated)::
+
+        R_f D_r Δu(k) = S_pi R_f N_r w(k) - S_pi N_f D_r y(k)
+
+    with ``S_pi = [k_p + k_i Ts, -k_p]``, the feedback filter ``N_f / R_f`` (low-pass ·
+    notch) and the prefilter ``N_r / D_r``. Returns ``{"S_pi", "N_f", "R_f", "N_r", "D_r"}``
+    (ascending powers of z^-1; ``R_f``, ``D_r`` monic). Without filters all but S_pi are [1].
+    """
+    S_pi = np.array([kp + ki * Ts, -kp])
+    one = np.array([1.0])
+    if filters is None or not filters.active:
+        return {"S_pi": S_pi, "N_f": one, "R_f": one, "N_r": one, "D_r": one}
+    lp, notch, ref = (_bq_polys(q) for q in filters.biquads(Ts))
+    return {"S_pi": S_pi, "N_f": poly.mul(lp[0], notch[0]), "R_f": poly.mul(lp[1], notch[1]),
+            "N_r": ref[0], "D_r": ref[1]}
+
+
+def pi_feedback_rst(kp: float, ki: float, model: DiscreteModel,
+                    filters: PIFilters | None = None) -> RST:
+    """The feedback part of the (filtered) PI as an RST object for the loop analysis.
+
+    ``R = R_f`` (feedback-filter denominator), ``S = S_pi N_f`` (see :func:`pi_polynomials`),
+    ``T = 1`` and ``g = S(1)``: with T = 1 the paper's T-weighted forms S_un = -T·CS,
+    S_yn = T·S of :mod:`gpcdrive.analysis.sensitivity` are the standard -CS and S (the PI has
+    no noise-model polynomial; its reference path is outside the loop and does not change the
+    poles or the sensitivities). The closed-loop poles are those of the feedback loop.
+
+    Example
+    -------
+    >>> from gpcdrive.plant.two_mass import TwoMassParams
+    >>> from gpcdrive.plant.discrete import discretize
+    >>> m = discretize(TwoMassParams.kiel2010(), 1 / 3000, 1)
+    >>> r = pi_feedback_rst(0.5, 10.0, m, PIFilters(lowpass_hz=300.0))
+    >>> r.R.size, r.S.size
+    (2, 3)
+    """
+    pp = pi_polynomials(kp, ki, model.Ts, filters)
+    S = poly.mul(pp["S_pi"], pp["N_f"])
+    return RST(R=pp["R_f"], S=S, T=np.array([1.0]), reference_gain=float(np.sum(S)),
+               model=model)
+
+
 def pi_rst(kp: float, ki: float, model: DiscreteModel) -> RST:
-    """The (unsaturated) discrete PI as an RST object, for closed-loop poles and sensitivities.
+    """The (unsaturated, unfiltered) discrete PI as an RST object.
 
     ``R = 1``, ``S = [k_p + k_i Ts, -k_p]``, reference path equal to S (unity feedback):
-    ``g = S(1) = k_i Ts``, ``T = S / g`` (not monic).
+    ``g = S(1) = k_i Ts``, ``T = S / g`` (not monic). For the loop analysis (and for the
+    filtered PI) use :func:`pi_feedback_rst`.
     """
     kiTs = ki * model.Ts
     S = np.array([kp + kiTs, -kp])
@@ -158,16 +344,20 @@ class PIController:
         Output limits (A); default symmetric ±u_max.
     y0, u0 : float
         Initial steady state: speed (rad/s) and output (A).
+    filters : PIFilters, optional
+        Feedback low-pass / notch and reference prefilter (default: none).
     """
 
     def __init__(self, kp: float, ki: float, Ts: float, u_max: float = 8.0,
-                 u_min: float | None = None, y0: float = 0.0, u0: float = 0.0) -> None:
+                 u_min: float | None = None, y0: float = 0.0, u0: float = 0.0,
+                 filters: PIFilters | None = None) -> None:
         self.kp = check_positive("pi.kp", kp)
         if not (math.isfinite(ki) and ki >= 0.0):
             raise ParameterError("pi.ki", ki, "a finite number >= 0 (A/rad)")
         self.ki = float(ki)
         self.Ts = check_positive("Ts", Ts)
-        self.coef = pi_pack(self.kp, self.ki, self.Ts)
+        self.filters = PIFilters() if filters is None else filters
+        self.coef = pi_pack(self.kp, self.ki, self.Ts, self.filters)
         self._state = np.zeros(PI_STATE_SIZE)
         self._limits = _check_limits(u_max, u_min)
         self.reset(y0, u0)
@@ -205,6 +395,10 @@ class PIController:
         return pi_step(self.coef, self._state, y, w)
 
     def rst(self, model: DiscreteModel) -> RST:
-        """The unsaturated law as RST for ``model`` (sampling times must agree)."""
+        """The unsaturated law as RST for ``model`` (sampling times must agree); without
+        filters the unity-feedback form of :func:`pi_rst`, with filters the feedback form of
+        :func:`pi_feedback_rst`."""
         model.check_timebase(self.Ts)
+        if self.filters.active:
+            return pi_feedback_rst(self.kp, self.ki, model, self.filters)
         return pi_rst(self.kp, self.ki, model)

@@ -236,7 +236,9 @@ def run_foc(n_steps, n_sub, x, mp, ip, fp, fs, kind, coef, cstate, sp, ss, rng, 
     ``x`` (N_X) joint plant state, ``fs`` FOC state, ``cstate`` speed-controller state,
     ``ss``/``rng`` sensor and generator state: all initialised by the caller and mutated.
     ``kind``: ``CTL_GPC`` / ``CTL_PI`` of :mod:`gpcdrive.sim.kernels`, or ``CTL_EXTERNAL``
-    (i_sq* = ``iq_ext[k]``, limited; for current-loop tests). Reference and load torque are
+    (i_sq* = ``iq_ext[k]``, limited; for current-loop tests); with a speed controller a
+    non-empty ``iq_ext`` is an excitation added to its output in periods ``k < iq_ext.size``
+    (the sum limited; identification experiments). Reference and load torque are
     piecewise-constant profiles (``profile_value``). ``u_buf`` (n_delay, 2): voltages computed
     but not yet applied, oldest first; n_delay = 0 (a (0, 2) array): applied at once.
     ``carrier``: False — averaged inverter (voltage vector held over the period); True —
@@ -263,6 +265,8 @@ def run_foc(n_steps, n_sub, x, mp, ip, fp, fs, kind, coef, cstate, sp, ss, rng, 
             cstate[U_LO] = -iq_lim
             cstate[U_HI] = iq_lim
             iq_ref = ctl_step(kind, coef, cstate, w_meas, w_ref)
+            if k < iq_ext.size:  # excitation added to the speed controller's output
+                iq_ref = clip(iq_ref + iq_ext[k], -iq_lim, iq_lim)
         f.foc_current(fp, fs, iq_ref, u_new)
         f.foc_estimate(fp, fs)
         # ---- record (plant states at t_k)

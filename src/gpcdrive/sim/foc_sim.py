@@ -133,9 +133,12 @@ class FOCScenario:
 
 
 def build_foc_scenario(config: Config, design: GPCDesign | None = None,
-                       iq_ext: np.ndarray | None = None) -> FOCScenario:
+                       iq_ext: np.ndarray | None = None,
+                       excitation: np.ndarray | None = None) -> FOCScenario:
     """Pack a FOC run of ``config``; ``iq_ext`` (A, one value per period) replaces the speed
-    controller by a given q-current reference (current-loop studies)."""
+    controller by a given q-current reference (current-loop studies); ``excitation`` (A, one
+    value per period from k = 0) is added to the speed controller's output instead
+    (identification experiments)."""
     dc = design_config(config)
     s = dc["sim"]
     Ts = dc.Ts
@@ -184,7 +187,10 @@ def build_foc_scenario(config: Config, design: GPCDesign | None = None,
         cstate = np.zeros(PI_STATE_SIZE)
     else:
         kind, coef, cstate = speed_controller(dc, design)
-        iq = np.zeros(0)
+        iq = (np.zeros(0) if excitation is None
+              else np.ascontiguousarray(excitation, dtype=np.float64))
+        if iq.ndim != 1 or not np.all(np.isfinite(iq)):
+            raise ConfigError("excitation is invalid: allowed a 1-D array of finite values (A)")
     if kind != fk.CTL_EXTERNAL:
         lim = st.i_q_max if st.i_q_max is not None else st.i_s_max
         sk.ctl_init(kind, coef, cstate, w0, i_sq0, -lim, lim)

@@ -215,7 +215,7 @@ def ctl_step(kind, coef, cstate, y, w):
 
 @njit(cache=True, _nrt=False)
 def run_two_mass(n_steps, substeps, Ts, mp, ap, sp, kind, coef, cstate, ref_k, ref_v, w0,
-                 load_k, load_v, M_load0, x, phi, rng, out, ss, ast):
+                 load_k, load_v, M_load0, x, phi, rng, exc, out, ss, ast):
     """Closed loop over n_steps periods; fills ``out[N_SIG, n_steps]`` (see SIGNAL_NAMES).
 
     ``x`` = [w_drive, w_load, twist] initial state (mutated: final state on return), ``phi``
@@ -223,6 +223,11 @@ def run_two_mass(n_steps, substeps, Ts, mp, ap, sp, kind, coef, cstate, ref_k, r
     sensor generator state, ``ss`` / ``ast`` scratch arrays for the sensor state
     (SENSOR_STATE_SIZE) and the actuator state (:func:`act_state_size`). The actuator starts in
     steady state at the controller's u(t-1). Returns the final motor angle.
+
+    ``exc`` (A): excitation added to the speed controller's output in periods
+    ``k < exc.size``, the sum limited to the controller's limits (identification experiments;
+    an empty array leaves the loop unchanged). The controller itself is updated with its own
+    output, so it sees the excitation only through the plant.
 
     Compiled without numba's reference counting (``_nrt=False``, hence no allocation inside):
     the atomic incref/decref of every array passed to the building blocks cost ~90 % of the
@@ -243,6 +248,8 @@ def run_two_mass(n_steps, substeps, Ts, mp, ap, sp, kind, coef, cstate, ref_k, r
             j_load += 1
         y = measure_speed(sp, ss, rng, x[0], phi)
         u = ctl_step(kind, coef, cstate, y, w_ref)
+        if k < exc.size:
+            u = ck.clip(u + exc[k], cstate[ck.U_LO], cstate[ck.U_HI])
         out[SIG_W_REF, k] = w_ref
         out[SIG_W_DRIVE, k] = x[0]
         out[SIG_W_LOAD, k] = x[1]

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -73,12 +73,15 @@ class Scenario:
     x0: np.ndarray
     phi0: float
     rng: np.ndarray
+    exc: np.ndarray = field(default_factory=lambda: np.zeros(0))  # added to the controller's
+    # output (A), one value per period (identification experiments)
 
     def kernel_args(self) -> tuple[Any, ...]:
         """Arguments of :func:`gpcdrive.sim.kernels.run_two_mass` (fresh copies of the state)."""
         return (self.n_steps, self.substeps, self.Ts, self.mp, self.ap, self.sp, self.kind,
                 self.coef, self.cstate.copy(), self.ref_k, self.ref_v, self.w0, self.load_k,
-                self.load_v, self.M_load0, self.x0.copy(), self.phi0, self.rng.copy())
+                self.load_v, self.M_load0, self.x0.copy(), self.phi0, self.rng.copy(),
+                self.exc)
 
 
 def simulated_plant(config: Config) -> TwoMassParams:
@@ -172,8 +175,11 @@ def speed_controller(config: Config, design: GPCDesign | None = None
     return sk.CTL_PI, pi_pack(kp, ki, config.Ts), np.zeros(PI_STATE_SIZE)
 
 
-def build_scenario(config: Config, design: GPCDesign | None = None) -> Scenario:
-    """Pack the kernel arguments of a two-mass run of ``config`` (see module docstring)."""
+def build_scenario(config: Config, design: GPCDesign | None = None,
+                   excitation: np.ndarray | None = None) -> Scenario:
+    """Pack the kernel arguments of a two-mass run of ``config`` (see module docstring);
+    ``excitation`` (A, one value per period from k = 0) is added to the speed controller's
+    output (identification experiments)."""
     s, c = config["sim"], config["control"]
     Ts = config.Ts
     ms = mechanics_setup(config)
@@ -190,7 +196,16 @@ def build_scenario(config: Config, design: GPCDesign | None = None) -> Scenario:
     sk.ctl_init(kind, coef, cstate, ms.w0, u0, -i_max, i_max)
     return Scenario(ms.n_steps, s["substeps"], Ts, ms.mp, ap, sp, kind, coef, cstate, ms.ref_k,
                     ms.ref_v, ms.w0, ms.load_k, ms.load_v, ms.M_load0, ms.x0, 0.0,
-                    new_rng(s["seed"]))
+                    new_rng(s["seed"]), _excitation_array(excitation))
+
+
+def _excitation_array(excitation: np.ndarray | None) -> np.ndarray:
+    if excitation is None:
+        return np.zeros(0)
+    r = np.ascontiguousarray(excitation, dtype=np.float64)
+    if r.ndim != 1 or not np.all(np.isfinite(r)):
+        raise ConfigError("excitation is invalid: allowed a 1-D array of finite values (A)")
+    return r
 
 
 def run_scenario_arrays(sc: Scenario) -> np.ndarray:

@@ -276,6 +276,43 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "freq_points": _int(512, "frequency points of the sensitivity peaks", 16, 100_000),
         "max_pareto": _int(8, "Pareto members re-verified and returned", 0, 1000),
     },
+    "excite": {  # identification experiment (gpcdrive excite, docs/identification.md)
+        "signal": _choice("multisine", "excitation: Schroeder-phased multisine (flat "
+                          "amplitude spectrum f_min_hz .. f_max_hz) or PRBS (maximum-length "
+                          "sequence, clock fs/m with its -3 dB point near f_max_hz)",
+                          "multisine", "prbs"),
+        "period_s": pos(1.0, "period of the excitation (PRBS: the nearest 2^n - 1 clocks)",
+                        "s", hi=600.0),
+        "periods": _int(10, "periods of the experiment (the first is discarded as "
+                        "transient)", 1, 100_000),
+        "f_min_hz": pos(1.0, "lowest excited frequency (>= 1/period_s)", "Hz"),
+        "f_max_hz": pos(250.0, "highest excited frequency / PRBS bandwidth (< fs/2)", "Hz"),
+        "amplitude_A": pos(None, "peak of the excitation r (unset: largest that keeps "
+                           "current and speed within the limits below)", "A", optional=True),
+        "current_margin": Field("float", 0.8, "|i_sq*| predicted <= current_margin * "
+                                "control.i_max (working-point current included)", lo=0.0,
+                                lo_open=True, hi=1.0),
+        "speed_band_rad_s": pos(8.0, "|w_M - sim.w0| predicted <= this", "rad/s"),
+        "speed_loop_bandwidth_hz": pos(1.0, "slow PI speed loop holding the working point "
+                                       "during the experiment (pi.tuning = 'bandwidth')",
+                                       "Hz"),
+    },
+    "ident": {  # gpcdrive identify (docs/identification.md)
+        "f_min_hz": pos(None, "lowest frequency of the fit (unset: lowest excited)", "Hz",
+                        optional=True),
+        "f_max_hz": pos(None, "highest frequency of the fit (unset: highest excited, at most "
+                        "0.4 fs)", "Hz", optional=True),
+        "coherence_min": Field("float", 0.5, "frequency points with a lower coherence r->w_M "
+                               "are left out of the fit", lo=0.0, hi=1.0, hi_open=True),
+        "dead_time": _choice("estimate", "loop delay beyond the ZOH: estimated (fractional "
+                             "samples) or fixed at control.dead_time", "estimate", "config"),
+        "validation_fraction": Field("float", 0.2, "share of the record (whole periods if "
+                                     "periodic) kept out of the estimation for the NRMSE",
+                                     lo=0.0, lo_open=True, hi=0.5),
+        "tune_margin_pct": nonneg(10.0, "suggested tune set: each parameter range at least "
+                                  "+-this around the estimate (the 95 % interval covers "
+                                  "noise only, not model error)", "%", hi=90.0),
+    },
 }
 """Every configuration key. Sections without keys are reserved for later commands."""
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.signal import lfilter
 
 Poly = NDArray[np.float64]
 
@@ -96,11 +95,29 @@ def deflate_delta(p: ArrayLike) -> tuple[float, Poly]:
 
 
 def series(num: ArrayLike, den: ArrayLike, n: int) -> Poly:
-    """First ``n`` coefficients of the power series of NUM(z^-1)/DEN(z^-1) (DEN(0) != 0)."""
-    imp = np.zeros(n)
-    if n:
-        imp[0] = 1.0
-    return lfilter(as_poly(num), as_poly(den), imp)
+    """First ``n`` coefficients of the power series of NUM(z^-1)/DEN(z^-1) (DEN(0) != 0).
+
+    ``scipy.signal.lfilter(num, den, unit impulse)``, written out here in the same direct
+    form II transposed and the same operation order (so the same rounding: the series of
+    ``T/(A·Δ)`` grows and cancels), so that importing gpcdrive does not load scipy.signal.
+    """
+    b, a = as_poly(num), as_poly(den)
+    if a[0] == 0.0:
+        raise ValueError("series: DEN(0) must be nonzero")
+    m = max(a.size, b.size)
+    bl = (np.pad(b, (0, m - b.size)) / a[0]).tolist()
+    al = (np.pad(a, (0, m - a.size)) / a[0]).tolist()
+    z = [0.0] * m
+    h = [0.0] * n
+    for k in range(n):
+        x = 1.0 if k == 0 else 0.0
+        y = z[0] + bl[0] * x
+        for i in range(m - 2):
+            z[i] = z[i + 1] + x * bl[i + 1] - y * al[i + 1]
+        if m > 1:
+            z[m - 2] = x * bl[m - 1] - y * al[m - 1]
+        h[k] = y
+    return np.array(h, dtype=float)
 
 
 def diophantine(T: ArrayLike, A: ArrayLike, j: int) -> tuple[Poly, Poly]:

@@ -14,10 +14,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 
 from gpcdrive import poly
 from gpcdrive.errors import ParameterError, TimebaseError
+from gpcdrive.plant.expm import expm
 from gpcdrive.plant.two_mass import TwoMassParams
 from gpcdrive.validate import check_int, check_positive
 

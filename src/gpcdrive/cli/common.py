@@ -1,13 +1,17 @@
 """Shared CLI machinery: config options, error handling, JSON output, atomic file writes.
 
-Exit codes: 0 ok, 1 computed but failed (e.g. ``--require-stable`` on an unstable design),
-2 bad input (one line on stderr naming the field and the allowed range; never a traceback).
+Exit codes: 0 ok, 1 computed but failed (e.g. ``--require-stable`` on an unstable design), an
+operating-system error (one line naming the path) or an internal error (a bug: one line
+asking to report it), 2 bad input (one line on stderr naming the field and the allowed range).
+Never a traceback (unless ``GPCDRIVE_DEBUG=1``).
+
+A command's files are written through :func:`output_set` (``with output_set(out, NAMES) as
+w: w.write(name, data)``): the set is replaced as a whole or not at all.
 """
 
 from __future__ import annotations
 
 import functools
-import sys
 import tempfile
 import warnings
 from collections.abc import Callable
@@ -17,13 +21,17 @@ from typing import Any
 import click
 
 from gpcdrive import config as cfg
+from gpcdrive.cli.exits import (  # noqa: F401 (EXIT_* re-exported for the commands)
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    EXIT_OK,
+    fail_bad_input,
+    fail_internal,
+    fail_os,
+)
 from gpcdrive.errors import GpcdriveError
-from gpcdrive.fileio import atomic_write  # noqa: F401 (re-exported for the commands)
+from gpcdrive.fileio import atomic_write, output_set  # noqa: F401 (re-exported)
 from gpcdrive.jsonio import dumps, jsonable  # noqa: F401 (jsonable re-exported)
-
-EXIT_OK = 0
-EXIT_FAILED = 1
-EXIT_BAD_INPUT = 2
 
 
 def config_options(f: Callable[..., Any]) -> Callable[..., Any]:
@@ -54,7 +62,13 @@ def load_config(config_path: str | None, preset: str | None,
 
 
 def handle_errors(f: Callable[..., Any]) -> Callable[..., Any]:
-    """Turn gpcdrive errors into one line on stderr and exit code 2; warnings to one line."""
+    """Run a command; turn its failures into one line on stderr and an exit code.
+
+    ``GpcdriveError`` (bad input) → ``error: ...``, exit 2, warnings dropped; ``OSError`` →
+    ``error: PATH: reason``, exit 1; click's own exceptions pass through (usage errors are
+    formatted by the group); any other exception is a bug → ``internal error: ...``, exit 1.
+    Warnings raised during the command are printed once each as ``warning: ...``.
+    """
 
     @functools.wraps(f)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -62,12 +76,19 @@ def handle_errors(f: Callable[..., Any]) -> Callable[..., Any]:
             warnings.simplefilter("always")
             try:
                 return f(*args, **kwargs)
-            except (GpcdriveError, ValueError) as e:
-                # ValueError: the numerics rejecting a value is still bad input
+            except GpcdriveError as e:
+                caught.clear()
+                fail_bad_input(e)
+            except (click.exceptions.ClickException, click.exceptions.Exit,
+                    click.exceptions.Abort):
+                raise
+            except OSError as e:
                 _flush_warnings(caught)
                 caught.clear()
-                click.echo(f"error: {e}", err=True)
-                sys.exit(EXIT_BAD_INPUT)
+                fail_os(e)
+            except Exception as e:  # a bug, not bad input
+                caught.clear()
+                fail_internal(e)
             finally:
                 _flush_warnings(caught)
 

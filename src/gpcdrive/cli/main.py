@@ -7,11 +7,13 @@ command imports only its own module (and what it needs).
 from __future__ import annotations
 
 import importlib
+import sys
 from typing import Any
 
 import click
 
 from gpcdrive import __version__
+from gpcdrive.cli import exits
 
 COMMANDS: dict[str, str] = {
     # name: "module:attribute" (module under gpcdrive.cli); one line per command
@@ -42,7 +44,38 @@ SHORT_HELP: dict[str, str] = {
 
 
 class LazyGroup(click.Group):
-    """A click group whose commands are imported on first use."""
+    """A click group whose commands are imported on first use.
+
+    Its :meth:`main` reports every usage error (unknown option or command, a bad integer,
+    a missing required option) as one ``error:`` line with exit code 2, and anything that
+    escapes a command as one ``internal error:`` line with exit code 1 (see
+    :mod:`gpcdrive.cli.exits`). The click test runner goes through the same path.
+    """
+
+    def main(self, args: Any = None, prog_name: str | None = None,
+             complete_var: str | None = None, standalone_mode: bool = True,
+             **extra: Any) -> Any:
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, False, **extra)
+        try:
+            rv = super().main(args, prog_name, complete_var, False, **extra)
+        except click.exceptions.NoArgsIsHelpError as e:
+            click.echo(e.ctx.get_help() if e.ctx else "")  # bare `gpcdrive`: the help
+            sys.exit(exits.EXIT_OK)
+        except click.UsageError as e:
+            where = e.ctx.command_path if e.ctx is not None else (prog_name or "gpcdrive")
+            exits.fail_bad_input(f"{where}: {e.format_message()} (see {where} --help)")
+        except click.ClickException as e:
+            click.echo(f"error: {exits.one_line(e.format_message())}", err=True)
+            sys.exit(e.exit_code)
+        except click.exceptions.Abort:
+            click.echo("error: aborted", err=True)
+            sys.exit(exits.EXIT_FAILED)
+        except OSError as e:
+            exits.fail_os(e)
+        except Exception as e:  # a bug: one line, not a traceback
+            exits.fail_internal(e)
+        sys.exit(rv if isinstance(rv, int) else exits.EXIT_OK)
 
     def list_commands(self, ctx: click.Context) -> list[str]:
         return sorted(COMMANDS)

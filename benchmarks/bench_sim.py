@@ -28,7 +28,7 @@ from _common import best_of, write
 import gpcdrive.config as cfg
 from gpcdrive.control import kernels as ck
 from gpcdrive.sim import kernels as sk
-from gpcdrive.sim.batch import grid, run_batch
+from gpcdrive.studies.batch import grid, run_batch
 from gpcdrive.sim.simulate import build_scenario, simulate
 
 TARGETS = {"steps_per_s_a": 2_000_000, "batch_10k_s": 30.0}
@@ -138,7 +138,7 @@ def batch(n_total: int, processes: int) -> dict[str, float]:
             "sim.noise_std_rad_s": [0.01]}
     scen = grid(spec)
     t0 = time.perf_counter()
-    rows = run_batch(base, scen, processes=processes, progress=False, keep_steps=False)
+    rows = run_batch(base, scen, workers=processes, progress=False, keep_steps=False)
     wall = time.perf_counter() - t0
     n_steps = 3001 * len(rows)
     return {"scenarios": len(rows), "processes": processes, "wall_s": wall,

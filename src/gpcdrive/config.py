@@ -50,6 +50,8 @@ class Field:
     def allowed(self) -> str:
         """Human-readable allowed range."""
         if self.kind == "str":
+            if not self.choices:  # free text
+                return "a string"
             return "one of " + ", ".join(repr(c) for c in self.choices)
         if self.kind == "bool":
             return "true or false"
@@ -313,6 +315,33 @@ SCHEMA: dict[str, dict[str, Field]] = {
                                   "+-this around the estimate (the 95 % interval covers "
                                   "noise only, not model error)", "%", hi=90.0),
     },
+    "executor": {
+        "scheduler": Field("str", "", "Dask scheduler address of the batch commands, e.g. "
+                           "'tcp://10.0.0.5:8786' (empty: local process pool; --scheduler "
+                           "overrides)"),
+    },
+    "montecarlo": {
+        # each distribution: [lo, hi] uniform, or one number (fixed)
+        "n": _int(1000, "plants drawn (--n overrides)", 1, 1_000_000_000),
+        "seed": _int(0, "seed; scenario i draws from the generator seeded (seed, i)", 0,
+                     2**32 - 1),
+        "J_load_ratio": Field("floats", [0.5, 1.5], "J_load,real / J_load,nominal: [lo, hi] "
+                              "uniform (times sim.J_load_ratio)", lo=0.0, lo_open=True),
+        "c_T_ratio": Field("floats", [0.8, 1.2], "c_T,real / c_T,nominal: [lo, hi] uniform",
+                           lo=0.0, lo_open=True),
+        "d_T_ratio": Field("floats", [0.5, 2.0], "d_T,real / d_T,nominal: [lo, hi] uniform",
+                           lo=0.0),
+        "extra_dead_time_max": _int(1, "real dead time: control.dead_time + k, k uniform in "
+                                    "0 .. this", 0, 100, "samples"),
+        "backlash_deg": Field("floats", [0.0, 5.0], "total backlash gap: [lo, hi] uniform",
+                              "deg", lo=0.0, hi=360.0, hi_open=True),
+        "friction_coulomb_Nm": Field("floats", [0.0, 0.2], "Coulomb friction on each side: "
+                                     "[lo, hi] uniform", "Nm", lo=0.0),
+        "friction_viscous_Nms": Field("floats", [0.0, 0.005], "viscous friction on each side: "
+                                      "[lo, hi] uniform", "Nm s/rad", lo=0.0),
+        "noise_std_rad_s": Field("floats", [0.0, 0.05], "white noise on the measured speed: "
+                                 "[lo, hi] uniform", "rad/s", lo=0.0),
+    },
 }
 """Every configuration key. Sections without keys are reserved for later commands."""
 
@@ -356,7 +385,7 @@ def check_value(key: str, value: Any, f: Field) -> Any:
         _check_range(key, value, f)
         return value
     if f.kind == "str":
-        if not isinstance(value, str) or value not in f.choices:
+        if not isinstance(value, str) or (f.choices and value not in f.choices):
             raise _fail(key, value, f)
         return value
     if f.kind == "bool":
@@ -418,6 +447,28 @@ def validate(doc: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
                 hint = hint.replace("'", f"'{sec}.", 1) if hint else ""
                 raise ConfigError(f"unknown config key {sec}.{k}{hint}")
             out[sec][k] = check_value(f"{sec}.{k}", v, SCHEMA[sec][k])
+    _cross_checks(out)
+    return out
+
+
+def validate_overrides(data: Mapping[str, Mapping[str, Any]],
+                       overrides: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """``validate(merge(data, overrides))`` for an already validated ``data``, checking only
+    the changed keys and the cross-field rules (the fast path of batch runs: same result,
+    same errors).
+
+    Example
+    -------
+    >>> base = validate({})
+    >>> validate_overrides(base, {"gpc.Np": 300})["gpc"]["Np"]
+    300
+    """
+    out = {sec: dict(body) for sec, body in data.items()}
+    for k, v in overrides.items():
+        sec, _, key = str(k).partition(".")
+        if sec not in SCHEMA or key not in SCHEMA[sec] or "." in key:
+            return validate(merge(data, [(sec, key, v)]))  # raises the standard error
+        out[sec][key] = check_value(f"{sec}.{key}", v, SCHEMA[sec][key])
     _cross_checks(out)
     return out
 

@@ -11,7 +11,7 @@ import gpcdrive.config as cfg
 from gpcdrive.cli.main import cli
 from gpcdrive.errors import ConfigError
 from gpcdrive.sim import simulate as simmod
-from gpcdrive.sim.batch import grid, run_batch, scenario_metrics
+from gpcdrive.studies.batch import grid, run_batch, scenario_metrics
 
 SHORT = ["--set", "sim.t_end=0.05", "--set", "sim.steps=[[0.005, 41.0], [0.03, 40.0]]",
          "--set", "gpc.Np=300"]
@@ -70,7 +70,7 @@ def test_simulate_bad_out_dir(tmp_path):
 def test_sweep_json_and_csv(tmp_path):
     csv_path = tmp_path / "sw" / "sweep.csv"
     r = CliRunner().invoke(cli, ["sweep", *SHORT, "--grid", "sim.controller=gpc,pi",
-                                 "--grid", "plant.backlash_deg=0,2.52,5", "--processes", "1",
+                                 "--grid", "plant.backlash_deg=0,2.52,5", "--workers", "1",
                                  "--json", "--out", str(tmp_path / "sw")])
     assert r.exit_code == 0, r.output
     rows = json.loads(r.stdout)
@@ -87,7 +87,7 @@ def test_sweep_json_and_csv(tmp_path):
 def test_sweep_grid_file_and_list_values(tmp_path):
     g = tmp_path / "g.toml"
     g.write_text('[sweep]\n"gpc.lam" = [10.0, 20.0]\n')
-    r = CliRunner().invoke(cli, ["sweep", *SHORT, "--grid-file", str(g), "--processes", "1",
+    r = CliRunner().invoke(cli, ["sweep", *SHORT, "--grid-file", str(g), "--workers", "1",
                                  "--grid", "sim.steps=[[0.01, 42.0]],[[0.01, 38.0]]",
                                  "--quiet", "--json"])
     assert r.exit_code == 0, r.output
@@ -103,7 +103,7 @@ def test_sweep_grid_file_and_list_values(tmp_path):
     (["--grid", "sim.controller=gpc,lqr"], "sim.controller"),
     (["--grid", "gpc.Np=100,-1"], "gpc.Np"),
     (["--grid", "sim.steps=[[9.0, 41.0]]"], "after sim.t_end"),
-    (["--grid", "gpc.Np=100", "--processes", "0"], "--processes"),
+    (["--grid", "gpc.Np=100", "--workers", "0"], "--workers"),
     (["--grid", "gpc.Np=100", "--grid-file", "/nonexistent/g.toml"], "--grid-file"),
     (["--grid", "gpc.Np=100", "--out", "/dev/null/sweep"], "--out"),
 ])
@@ -116,8 +116,8 @@ def test_batch_parallel_equals_sequential():
                                       "gpc.Np": 300, "sim.noise_std_rad_s": 0.02})
     scen = grid({"sim.seed": [1, 2], "sim.J_load_ratio": [0.8, 1.2], "sim.controller": ["gpc",
                                                                                        "pi"]})
-    seq = run_batch(base, scen, processes=1, progress=False)
-    par = run_batch(base, scen, processes=2, progress=False)
+    seq = run_batch(base, scen, workers=1, progress=False)
+    par = run_batch(base, scen, workers=2, progress=False)
     assert seq == par
     assert len({json.dumps(r["steps"]) for r in seq}) == 8  # all scenarios differ
     # one row equals a direct run of the same configuration
@@ -128,7 +128,7 @@ def test_batch_parallel_equals_sequential():
 def test_batch_rejects_bad_scenario_before_running():
     base = cfg.load()
     with pytest.raises(ConfigError, match="gpc.Np"):
-        run_batch(base, [{"gpc.Np": 300}, {"gpc.Np": -1}], processes=1, progress=False)
+        run_batch(base, [{"gpc.Np": 300}, {"gpc.Np": -1}], workers=1, progress=False)
     with pytest.raises(ConfigError, match="section.key"):
         scenario_metrics(base.data, {"Np": 3})
 
@@ -154,10 +154,10 @@ def test_unregistered_drive_is_a_config_error(monkeypatch):
 def test_batch_checks_combinations_not_single_keys():
     base = cfg.load()  # reference steps at 0.01 and 0.15 s
     # t_end = 0.1 alone would clash with the base steps; together with its own steps it is fine
-    rows = run_batch(base, [{"sim.t_end": 0.1, "sim.steps": [[0.05, 41.0]]}], processes=1,
+    rows = run_batch(base, [{"sim.t_end": 0.1, "sim.steps": [[0.05, 41.0]]}], workers=1,
                      progress=False)
     assert rows[0]["sim.t_end"] == 0.1
     # a bad combination in the middle (not caught by the fast pre-check) raises from the pool
     with pytest.raises(ConfigError, match="after sim.t_end"):
         run_batch(base, [{"gpc.Np": 300}, {"sim.t_end": 0.1}, {"gpc.Np": 400}],
-                  processes=2, progress=False)
+                  workers=2, progress=False)

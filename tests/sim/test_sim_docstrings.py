@@ -6,7 +6,7 @@ import inspect
 import pytest
 
 MODULES = ["gpcdrive.sim.kernels", "gpcdrive.sim.sensors", "gpcdrive.sim.simulate",
-           "gpcdrive.sim.result", "gpcdrive.sim.batch", "gpcdrive.control.pi",
+           "gpcdrive.sim.result", "gpcdrive.studies.batch", "gpcdrive.control.pi",
            "gpcdrive.analysis.metrics", "gpcdrive.report.timeplots", "gpcdrive.cli.simulate",
            "gpcdrive.cli.sweep"]
 

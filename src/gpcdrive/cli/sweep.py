@@ -12,22 +12,24 @@ import difflib
 import io
 import json
 import tomllib
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
 import click
 
 from gpcdrive.cli.common import (
-    atomic_write,
     config_options,
-    echo_json,
     handle_errors,
     load_config,
     prepare_out_dir,
 )
+from gpcdrive.cli.execopts import check_workers, executor_options, open_executor
 from gpcdrive.config import SCHEMA
 from gpcdrive.errors import ConfigError
-from gpcdrive.sim.batch import SUMMARY_KEYS, grid, run_batch
+from gpcdrive.exec.chunked import atomic_write_lines
+from gpcdrive.jsonio import dumps
+from gpcdrive.studies.batch import SUMMARY_KEYS, check_grid, run_sweep, sweep_study
 
 TABLE_KEYS = ("overshoot_pct", "settling_time_s", "peak_shaft_torque_Nm", "peak_current_A",
               "iae", "stable")
@@ -125,16 +127,33 @@ def rows_table(rows: list[dict[str, Any]], keys: list[str]) -> str:
     return "\n".join(lines)
 
 
-def rows_csv(rows: list[dict[str, Any]], keys: list[str]) -> str:
-    """CSV text: grid keys, then :data:`SUMMARY_KEYS` (lists as JSON, None as empty)."""
+def csv_columns(keys: list[str]) -> list[str]:
+    """Columns of sweep.csv: the grid keys, :data:`SUMMARY_KEYS`, ``max_pole_magnitude``."""
+    return keys + list(SUMMARY_KEYS) + ["max_pole_magnitude"]
+
+
+def rows_csv(rows: Iterable[dict[str, Any]], keys: list[str]) -> Iterator[str]:
+    """CSV lines (header first): grid keys, then the metrics (lists as JSON, None as empty)."""
+    cols = csv_columns(keys)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    cols = keys + list(SUMMARY_KEYS)
     w.writerow(cols)
+    yield buf.getvalue()
     for r in rows:
+        buf.seek(0)
+        buf.truncate()
         w.writerow(["" if r.get(c) is None else
                     (json.dumps(r[c]) if isinstance(r[c], list) else r[c]) for c in cols])
-    return buf.getvalue()
+        yield buf.getvalue()
+
+
+def write_csv(path: Path, rows: Iterable[dict[str, Any]], keys: list[str]) -> None:
+    """Stream the rows into ``path`` (atomically: a temp file renamed at the end)."""
+    atomic_write_lines(path, rows_csv(rows, keys))
+
+
+MAX_IN_MEMORY = 100_000
+"""Largest sweep kept in memory; a bigger one needs --out (streamed to disk, resumable)."""
 
 
 @click.command(short_help="Simulate a grid of config values in parallel: metrics table.")
@@ -143,32 +162,46 @@ def rows_csv(rows: list[dict[str, Any]], keys: list[str]) -> str:
               help="Values of one config key (repeatable; the grid is the cartesian product).")
 @click.option("--grid-file", default=None, metavar="FILE",
               help="TOML file with a [sweep] table of \"section.key\" = [values].")
-@click.option("--processes", type=int, default=None, metavar="N",
-              help="Worker processes (default: all cores).")
+@executor_options
+@click.option("--chunk-size", type=int, default=None, metavar="N",
+              help="Scenarios per task (default: about 0.5 s of work).")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON list (one object per run).")
 @click.option("--out", "out_dir", default=None, metavar="DIR",
-              help="Directory for the table as sweep.csv.")
+              help="Directory for sweep.csv; rows are streamed to DIR/parts as chunks "
+                   "finish, and a rerun into DIR skips the finished chunks.")
+@click.option("--fresh", is_flag=True, help="With --out: recompute every chunk.")
 @click.option("--quiet", is_flag=True, help="No progress bar, no table.")
 @handle_errors
 def sweep(config_path: str | None, preset: str | None, overrides: tuple[str, ...],
-          grid_items: tuple[str, ...], grid_file: str | None, processes: int | None,
-          as_json: bool, out_dir: str | None, quiet: bool) -> None:
+          grid_items: tuple[str, ...], grid_file: str | None, scheduler: str | None,
+          workers: int | None, chunk_size: int | None, as_json: bool, out_dir: str | None,
+          fresh: bool, quiet: bool) -> None:
     """Simulate every point of a grid of config values in parallel; print the metrics table."""
     c = load_config(config_path, preset, overrides)
     spec = parse_grid(grid_items, grid_file)
-    if processes is not None and processes < 1:
-        raise ConfigError(f"--processes {processes} is invalid: allowed an integer >= 1")
+    check_workers(workers)
+    if chunk_size is not None and chunk_size < 1:
+        raise ConfigError(f"--chunk-size = {chunk_size} is invalid: allowed an integer >= 1")
+    n = check_grid(spec)
+    if out_dir is None and n > MAX_IN_MEMORY:
+        raise ConfigError(f"--grid has {n} points: allowed <= {MAX_IN_MEMORY} without --out "
+                          f"(give --out DIR to stream the rows to disk)")
     out = prepare_out_dir(out_dir)
-    out_path = out / "sweep.csv" if out is not None else None
-    scen = grid(spec)
-    rows = run_batch(c, scen, processes=processes, progress=not (quiet or as_json),
-                     keep_steps=as_json)
+    study = sweep_study(c, spec, keep_steps=as_json, chunk_size=chunk_size)  # checks first
+    with open_executor(c, scheduler, workers) as ex:
+        run = run_sweep(c, spec, ex, store_dir=None if out is None else str(out / "parts"),
+                        keep_steps=as_json, chunk_size=study.chunk_size,
+                        progress=not (quiet or as_json), resume=not fresh)
     keys = list(spec)
+    out_path = out / "sweep.csv" if out is not None else None
     if out_path is not None:
-        atomic_write(out_path, rows_csv(rows, keys))
+        write_csv(out_path, run.rows(), keys)
     if as_json:
-        echo_json(rows)
+        click.echo("[" + ",".join(dumps(r) for r in run.rows()) + "]")
     elif not quiet:
-        click.echo(rows_table(rows, keys))
+        if n <= MAX_IN_MEMORY:
+            click.echo(rows_table(list(run.rows()), keys))
+        if run.resumed:
+            click.echo(f"resumed: {run.resumed} of {study.n_chunks} chunks were on disk")
         if out_path is not None:
             click.echo(f"wrote {out_path}")

@@ -3,7 +3,7 @@ the analysis calls an auto-tuner makes in its inner loop.
 
 Run: ``python benchmarks/bench_analysis.py [--quick]`` → results/analysis.json, .md.
 Table II times are per Python call of ``ctl.step(y, w)`` (call overhead included) from
-:func:`gpcdrive.analysis.tuning.computation_time_table`; the RST and literal forms are measured
+:func:`gpcdrive.studies.tuning.computation_time_table`; the RST and literal forms are measured
 side by side for each N_p in the same run.
 """
 
@@ -21,7 +21,7 @@ from gpcdrive.analysis.robustness import (
     stability_boundary,
 )
 from gpcdrive.analysis.sensitivity import sensitivities
-from gpcdrive.analysis.tuning import computation_time_table
+from gpcdrive.studies.tuning import computation_time_table
 
 # paper Table II: (fs kHz, Np, t_calc us) on the dSPACE DS1103
 PAPER = {(2, 150): 29.0, (2, 1000): 113.0, (3, 200): 35.0, (3, 600): 73.0}

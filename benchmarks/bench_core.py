@@ -3,7 +3,7 @@
 Run: ``python benchmarks/bench_core.py [--quick]`` → results/core.json, results/core.md.
 Per-step times are per *Python call* of ``ctl.step(y, w)`` (loop overhead included), both
 forms measured side by side in the same run by
-:func:`gpcdrive.analysis.tuning.computation_time_table` (also behind ``gpcdrive bench`` and
+:func:`gpcdrive.studies.tuning.computation_time_table` (also behind ``gpcdrive bench`` and
 Table II of ``gpcdrive reproduce``).
 """
 
@@ -16,7 +16,7 @@ from _common import best_of, write
 
 import gpcdrive as g
 from gpcdrive import config
-from gpcdrive.analysis.tuning import computation_time_table
+from gpcdrive.studies.tuning import computation_time_table
 
 TARGETS = {"rst_ratio_1000_150": 1.1, "rst_step_us": 1.5, "design_ms_1000": 2.0,
            "design_ms_10000": 20.0}

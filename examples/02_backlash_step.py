@@ -6,12 +6,11 @@ Run: python examples/02_backlash_step.py   (writes backlash.png)
 
 from gpcdrive import config
 from gpcdrive.report.analysis_plots import plot_step_responses
-from gpcdrive.sim.simulate import simulate
 
 base = config.load(overrides=["sim.steps=[[0.02, 50.0], [1.02, 40.0]]", "sim.t_end=2.0"])
 runs = {}
 for gap in (0.0, 2.52):
-    r = simulate(base.with_overrides({"plant.backlash_deg": gap}))
+    r = base.with_overrides({"plant.backlash_deg": gap}).simulate()
     runs[f"backlash {gap:g}°"] = r
     m = r.metrics()
     print(f"backlash {gap:4.2f}°: overshoot {m['overshoot_pct']:.2f} %, settling "

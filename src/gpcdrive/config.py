@@ -21,8 +21,12 @@ from typing import Any
 
 from gpcdrive.design.gpc import GPCDesign, GPCSettings, Scaling, design_gpc
 from gpcdrive.errors import ConfigError
+from gpcdrive.fileio import read_input_text
 from gpcdrive.plant.discrete import DiscreteModel, discretize
+from gpcdrive.plant.nonlinear import NonlinearTwoMass
 from gpcdrive.plant.two_mass import TwoMassParams
+from gpcdrive.schema import fields_of
+from gpcdrive.sim.scenario import Scenario
 
 # ---- field declarations --------------------------------------------------------------------
 
@@ -115,6 +119,10 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "fs": pos(3000.0, "speed-control sampling frequency", "Hz", hi=1e7),
         "dead_time": _int(1, "current-loop / PWM dead time d of eq. (5)", 0, 1000, "samples"),
         "i_max": pos(8.0, "limit of the q-current reference i_sq*", "A"),
+        "w_max_rad_s": pos(None, "plausibility bound on |measured speed| and |reference| of the "
+                           "generated controller: samples beyond it are held like a non-finite "
+                           "sample (default: 4 x plant.speed_rated_rad_s)", "rad/s",
+                           optional=True),
     },
     "gpc": {
         "Np": _int(600, "prediction horizon N_p", 1, 1_000_000, "samples"),
@@ -267,8 +275,20 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "tau_min": Field("float", 0.5, "smallest T-filter root", lo=0.0, hi=1.0, hi_open=True),
         "tau_max": Field("float", 0.99, "largest T-filter root", lo=0.0, hi=1.0, hi_open=True),
         "T_order_max": _int(3, "largest T-filter order n", 0, 10),
-        "delta_ramp_max": nonneg(0.0, "weight sequences: search delta(j) = delta (k/N)^ramp "
+        "delta_ramp_max": nonneg(2.0, "weight sequences: search delta(j) = delta (k/N)^ramp "
                                  "with ramp in [0, delta_ramp_max] (0: constant weights)"),
+        "lam_ramp_max": nonneg(2.0, "weight sequences: search lambda(j) = lambda j^ramp with "
+                               "ramp in [0, lam_ramp_max] (0: constant lambda)"),
+        "T2_r_max": Field("float", 0.95, "full T: search an extra root pair r e^(+-j theta) "
+                          "of T, r in [0, T2_r_max], theta in [0, pi] (0: paper's T)",
+                          lo=0.0, hi=1.0, hi_open=True),
+        "N1_extra_max": _int(3, "search N1 = max(d, 1) .. max(d, 1) + N1_extra_max", 0, 1000,
+                             "samples"),
+        "pi_samples": _int(1024, "Sobol points of the PI search (gains and filters)", 1,
+                           10_000_000),
+        "pi_refine_budget": _int(150, "candidates of the PI refinement", 0, 1_000_000),
+        "duel_budget": _int(200, "candidates of the GPC refinement against the tuned PI's "
+                            "figures (0: none)", 0, 1_000_000),
         # search effort
         "samples": _int(2048, "Sobol points of the coarse stage", 1, 10_000_000),
         "refine_budget": _int(150, "candidates of the local refinement", 0, 1_000_000),
@@ -495,6 +515,25 @@ def preset_names() -> list[str]:
     return sorted(p.name[:-5] for p in files if p.name.endswith(".toml"))
 
 
+def preset_description(name: str) -> str:
+    """The first sentence of a shipped preset's leading comment (its one-line description)."""
+    if name not in preset_names():
+        raise ConfigError(f"unknown preset {name!r}{_suggest(name, preset_names())}; "
+                          f"allowed: {', '.join(preset_names())}")
+    text = resources.files("gpcdrive.presets").joinpath(f"{name}.toml").read_text("utf-8")
+    words: list[str] = []
+    for line in text.splitlines():
+        if not line.startswith("#"):
+            break
+        words += line.lstrip("#").split()
+    sentence = " ".join(words)
+    for i, ch in enumerate(sentence):  # end at the first full stop outside parentheses
+        if ch == "." and sentence[:i].count("(") == sentence[:i].count(")") and (
+                i + 1 == len(sentence) or sentence[i + 1] == " "):
+            return sentence[: i + 1]
+    return sentence
+
+
 def load_preset(name: str) -> dict[str, Any]:
     """The raw TOML document of a shipped preset."""
     if name not in preset_names():
@@ -504,17 +543,15 @@ def load_preset(name: str) -> dict[str, Any]:
     return tomllib.loads(text)
 
 
-def load_file(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file (raw, not validated)."""
+def load_file(path: str | Path, what: str = "--config") -> dict[str, Any]:
+    """Read a TOML file (raw, not validated): a regular UTF-8 file within the size limit of
+    :func:`gpcdrive.fileio.read_input_text` (a FIFO or ``/dev/zero`` is refused, not read)."""
     p = Path(path)
-    try:
-        text = p.read_text("utf-8")
-    except OSError as e:
-        raise ConfigError(f"--config {str(p)!r}: cannot read ({e.strerror})") from None
+    text = read_input_text(p, what)
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"--config {str(p)!r}: malformed TOML ({e})") from None
+        raise ConfigError(f"{what} {str(p)!r}: malformed TOML ({e})") from None
 
 
 def parse_override(text: str) -> tuple[str, str, Any]:
@@ -526,6 +563,9 @@ def parse_override(text: str) -> tuple[str, str, Any]:
     if len(parts) != 2 or not all(parts):
         raise ConfigError(f"--set {text!r} is invalid: allowed the form section.key=value")
     rhs = rhs.strip()
+    if any(ch in rhs for ch in "\n\r\x00"):
+        raise ConfigError(f"--set {lhs.strip()}: the value contains a line break or NUL: "
+                          "allowed one line (a TOML value or a bare string)")
     try:
         value = tomllib.loads(f"v = {rhs}")["v"]
     except tomllib.TOMLDecodeError:
@@ -549,7 +589,8 @@ def load(path: str | Path | None = None, preset: str | None = None,
     """Load and validate a configuration: file (or preset, default ``kiel2010``) + overrides."""
     if path is not None and preset is not None:
         raise ConfigError("--config and --preset are mutually exclusive: give one")
-    raw = load_file(path) if path is not None else load_preset(preset or "kiel2010")
+    raw = load_file(path) if path is not None else load_preset(
+        "kiel2010" if preset is None else preset)
     return Config(validate(merge(raw, [parse_override(o) for o in overrides])))
 
 
@@ -583,8 +624,9 @@ class Config:
             for key, f in fields_.items():
                 v = self.data[sec][key]
                 if comments:
-                    unit = f" [{f.unit}]" if f.unit else ""
-                    lines.append(f"# {f.doc}{unit}; allowed {f.allowed()}")
+                    allowed = f.allowed()  # states the unit once (in the range if there)
+                    unit = f" [{f.unit}]" if f.unit and f"({f.unit})" not in allowed else ""
+                    lines.append(f"# {f.doc}{unit}; allowed {allowed}")
                 if v is None:
                     lines.append(f"# {key} =  (unset: default)")
                 else:
@@ -621,15 +663,98 @@ class Config:
         """The GPC design of this configuration."""
         return design_gpc(self.model(), self.gpc_settings(), warn_unstable=warn_unstable)
 
+    def mechanics(self) -> NonlinearTwoMass:
+        """The simulated mechanics: ``[plant]`` with its backlash and friction and J_load ×
+        ``sim.J_load_ratio`` (the controller is designed for :meth:`plant`: model mismatch)."""
+        p = self["plant"]
+        return NonlinearTwoMass(
+            self.plant(), p["backlash_deg"], p["friction_coulomb_drive_Nm"],
+            p["friction_viscous_drive_Nms"], p["friction_coulomb_load_Nm"],
+            p["friction_viscous_load_Nms"]).with_load_ratio(self["sim"]["J_load_ratio"])
+
+    def machine(self):  # -> InductionMachineParams (lazy: numba)
+        """:class:`~gpcdrive.plant.induction.InductionMachineParams` of ``[machine]``."""
+        from gpcdrive.plant.induction import InductionMachineParams  # noqa: PLC0415  (numba)
+
+        m = self["machine"]
+        return InductionMachineParams(m["pole_pairs"], m["R_s"], m["R_r"], m["L_m"], m["L_ls"],
+                                      m["L_lr"])
+
+    def foc_drive(self):  # -> FOCDrive (lazy: numba)
+        """:class:`~gpcdrive.sim.foc_sim.FOCDrive` of ``[drive]``, ``[machine]`` and
+        :meth:`mechanics`."""
+        from gpcdrive.sim.foc_sim import FOCDrive  # noqa: PLC0415  (numba kernels)
+
+        d = self["drive"]
+        keys = [k for k in FOCDrive.__dataclass_fields__ if k not in ("mechanics", "machine")]
+        return FOCDrive(self.mechanics(), self.machine(), **{k: d[k] for k in keys})
+
+    def simulated_plant(self):  # -> NonlinearTwoMass | FOCDrive
+        """The plant object ``sim.drive`` selects: :meth:`mechanics` or :meth:`foc_drive`."""
+        return self.foc_drive() if self["sim"]["drive"] == "foc" else self.mechanics()
+
+    def design_config(self) -> Config:
+        """The configuration the speed controller is designed from: for ``sim.drive = "foc"``
+        ``plant.k_T`` is the machine's ``1.5 p (L_m/L_r) Ψ_R*`` (``plant.k_T`` is not read in
+        FOC mode), otherwise this configuration itself."""
+        if self["sim"]["drive"] != "foc":
+            return self
+        return self.with_overrides({"plant.k_T": self.machine().k_T(self["drive"]["psi_ref"])})
+
+    def scenario(self) -> Scenario:
+        """:class:`~gpcdrive.sim.scenario.Scenario` of ``[sim]``, ``control.i_max`` and
+        ``control.dead_time``."""
+        return Scenario(**{name: self[key.split(".")[0]][key.split(".")[1]]
+                           for name, (key, _) in fields_of(Scenario).items()})
+
+    def pi_gains(self) -> tuple[float, float]:
+        """PI gains (k_p A s/rad, k_i A/rad) of ``[pi]`` for the configured (nominal) plant."""
+        from gpcdrive.control.pi import loop_delay_s, tune_pi  # noqa: PLC0415  (numba)
+
+        pc, s = self["pi"], self["sim"]
+        bw = s["current_bandwidth_hz"] if s["current_loop"] == "first_order" else None
+        t_sigma = loop_delay_s(self.Ts, self["control"]["dead_time"], bw)
+        return tune_pi(self.plant(), pc["tuning"], t_sigma, a=pc["a"],
+                       bandwidth_hz=pc["bandwidth_hz"], kp=pc["kp"], ki=pc["ki"])
+
+    def pi_controller(self):  # -> PIController (lazy: numba)
+        """The PI baseline of ``[pi]`` (gains of :meth:`pi_gains`, filters, ±control.i_max)."""
+        from gpcdrive.control.pi import PIController, PIFilters  # noqa: PLC0415  (numba)
+
+        pc = self["pi"]
+        filters = PIFilters(**{k: pc[k] for k in PIFilters.__dataclass_fields__})
+        kp, ki = self.pi_gains()
+        return PIController(kp, ki, self.Ts, u_max=self["control"]["i_max"], filters=filters)
+
+    def controller(self, design: GPCDesign | None = None):  # -> GPCDesign | PIController
+        """The speed controller ``sim.controller`` of :meth:`design_config`: the GPC design
+        (``design`` if given, checked against ``Ts``) or :meth:`pi_controller`."""
+        dc = self.design_config()
+        if self["sim"]["controller"] == "gpc":
+            d = dc.design(warn_unstable=False) if design is None else design
+            d.model.check_timebase(self.Ts)
+            return d
+        return dc.pi_controller()
+
     def simulate(self, design: GPCDesign | None = None):  # -> SimulationResult
         """The closed-loop run of ``[sim]`` (``design`` replaces :meth:`design` for the GPC).
 
-        The config-driven entry point every caller uses; the object API below it is
-        :func:`gpcdrive.sim.simulate.simulate`.
-        """
-        from gpcdrive.sim.simulate import simulate  # noqa: PLC0415  (layering moves in #12)
+        The config-driven entry point: ``simulate(self.simulated_plant(),
+        self.controller(design), self.scenario())`` of the object API
+        (:func:`gpcdrive.sim.simulate.simulate`); the result records this configuration
+        (for the FOC drive: :meth:`design_config`).
 
-        return simulate(self, design)
+        Examples
+        --------
+        >>> c = load(overrides=["sim.t_end=0.05", "sim.steps=[[0.01, 41.0]]"])
+        >>> c.simulate().n
+        151
+        """
+        from gpcdrive.sim.simulate import simulate  # noqa: PLC0415  (numba kernels)
+
+        r = simulate(self.simulated_plant(), self.controller(design), self.scenario())
+        r.config = self.design_config().data
+        return r
 
 
 def _toml_value(v: Any) -> str:

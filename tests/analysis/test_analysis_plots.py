@@ -12,8 +12,8 @@ from gpcdrive import config as cfg
 from gpcdrive.analysis import interop, robustness, sensitivity, tuning
 from gpcdrive.analysis.robustness import load_ratio_sweep
 from gpcdrive.analysis.sensitivity import sensitivities
-from gpcdrive.analysis.tuning import tuning_responses, tuning_sweep
 from gpcdrive.report import analysis_plots as ap
+from gpcdrive.studies.tuning import tuning_responses, tuning_sweep
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,8 @@ import pytest
 from gpcdrive import config as cfg
 from gpcdrive import poly
 from gpcdrive.analysis.metrics import run_metrics
-from gpcdrive.analysis.tuning import (
+from gpcdrive.errors import ConfigError, ParameterError
+from gpcdrive.studies.tuning import (
     ANALYSIS_COLUMNS,
     SIM_COLUMNS,
     computation_time_table,
@@ -16,8 +17,6 @@ from gpcdrive.analysis.tuning import (
     swept_config,
     tuning_sweep,
 )
-from gpcdrive.errors import ConfigError, ParameterError
-from gpcdrive.sim.simulate import simulate
 
 SMALL = ["gpc.Np=150", "sim.t_end=0.05", "sim.steps=[[0.005, 45.0]]"]
 
@@ -66,7 +65,7 @@ def test_sweep_with_simulation(config):
     tab = tuning_sweep(config, "lam", [20.0], simulate=True, robustness=False)
     assert tab.columns == ANALYSIS_COLUMNS + SIM_COLUMNS
     c = config.with_overrides({"gpc.lam": 20.0})
-    m = run_metrics(simulate(c, c.design(warn_unstable=False)))
+    m = run_metrics(c.simulate(c.design(warn_unstable=False)))
     row = tab.rows[0]
     assert row["peak_current_A"] == m["run_peak_current_A"]
     assert row["overshoot_pct"] == m["overshoot_pct"]

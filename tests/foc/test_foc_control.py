@@ -18,7 +18,7 @@ from gpcdrive.control import foc as f
 from gpcdrive.errors import ParameterError
 from gpcdrive.plant.induction import InductionMachineParams, steady_state_elec
 from gpcdrive.sim import foc_kernel as fk
-from gpcdrive.sim.foc_sim import build_foc_scenario, design_config, simulate_foc
+from gpcdrive.sim.foc_sim import build_foc_run
 
 TS = 1 / 3000
 LOCKED = ["plant.J_drive=1e9", "plant.J_load=1e9"]  # speed held at w0 by a huge inertia
@@ -29,7 +29,7 @@ def run_iq(iq_of_k, t_end=0.05, extra=()):
     c = cfg.load(overrides=[f"sim.t_end={t_end}", f"sim.steps=[[{t_end}, 40.0]]", *LOCKED,
                             *extra])
     n = int(math.floor(t_end / TS + 1e-9)) + 1
-    sc = build_foc_scenario(c, iq_ext=iq_of_k(np.arange(n)))
+    sc = build_foc_run(c.foc_drive(), None, c.scenario(), iq_ext=iq_of_k(np.arange(n)), Ts=c.Ts)
     return sc.run()
 
 
@@ -122,7 +122,7 @@ def test_current_loop_far_above_speed_loop():
     Speed-loop bandwidth: first -3 dB frequency of the design's closed loop y/w =
     g T z^-(d+1) B / (R ΔA + z^-(d+1) B S).
     """
-    c = design_config(cfg.load())
+    c = cfg.load(overrides=["sim.drive='foc'"]).design_config()
     d = c.design()
     m, rst = d.model, d.rst
     w = np.linspace(1e-5, math.pi, 200000)
@@ -147,11 +147,11 @@ def test_steady_state_torque_formula():
 def test_estimator_tracks_true_angle_and_detects_mismatch():
     base = ["sim.t_end=0.25", "sim.steps=[[0.01, 50.0]]", "sim.load_steps=[[0.12, 5.0]]"]
     c = cfg.load(overrides=base)
-    r = simulate_foc(c)
+    r = c.with_overrides({"sim.drive": "foc"}).simulate()
     err = np.abs(wrapped(r.extra["theta"] - r.extra["theta_est"]))
     assert err.max() < 0.01  # rad; measured 3.0e-3 (current held over a period)
     assert r.metrics()["flux_error"] < 2e-3  # Vs, measured 3.8e-4
-    bad = simulate_foc(c.with_overrides({"drive.est_R_r_ratio": 1.3}))
+    bad = c.with_overrides({"drive.est_R_r_ratio": 1.3, "sim.drive": "foc"}).simulate()
     err_bad = np.abs(wrapped(bad.extra["theta"] - bad.extra["theta_est"]))
     assert err_bad.max() > 10 * err.max()  # a wrong rotor time constant detunes the angle
     assert bad.metrics()["flux_error"] > 0.05
@@ -165,7 +165,7 @@ def test_estimator_tracks_true_angle_and_detects_mismatch():
 ])
 def test_total_current_limit(over):
     c = cfg.load(overrides=["sim.t_end=0.45", *over])
-    r = simulate_foc(c)
+    r = c.with_overrides({"sim.drive": "foc"}).simulate()
     i_max = c["drive"]["i_s_max"] or c["control"]["i_max"]
     i_ref = np.hypot(r.extra["i_sd_ref"], r.i_sq_ref)
     assert i_ref.max() <= i_max * (1 + 1e-12)  # the references respect it by construction
@@ -177,7 +177,7 @@ def test_total_current_limit(over):
 def test_unmagnetised_start_magnetises():
     c = cfg.load(overrides=["sim.t_end=0.4", "drive.start_magnetised=false",
                             "sim.steps=[[0.35, 40.0]]"])
-    r = simulate_foc(c)
+    r = c.with_overrides({"sim.drive": "foc"}).simulate()
     m = r.metrics()
     # i_sd* = i_S,max = 8 A first: psi = 1.6 Vs (1 - exp(-t/tau_r)) reaches 0.6 Vs after
     # 0.1 s; the 5 Hz double pole then needs about 0.06 s more to the 2 % band (measured 0.18 s)
@@ -193,7 +193,7 @@ def test_voltage_limit_and_anti_windup():
     # the voltage saturates in the last part of the acceleration (about 91 V would be needed)
     c = cfg.load(overrides=["sim.t_end=0.8", "drive.U_dc=135", "sim.steps=[[0.01, 60.0]]",
                             "sim.w0=30"])
-    r = simulate_foc(c)
+    r = c.with_overrides({"sim.drive": "foc"}).simulate()
     u = np.hypot(r.extra["u_sd"], r.extra["u_sq"])
     assert u.max() <= 135 / math.sqrt(3) * (1 + 1e-12)
     assert r.extra["u_saturated"].sum() > 100  # measured 373 periods

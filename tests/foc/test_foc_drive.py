@@ -14,8 +14,7 @@ from gpcdrive import config as cfg
 from gpcdrive import poly
 from gpcdrive.control.foc import current_loop_gain
 from gpcdrive.control.rst import RSTController
-from gpcdrive.sim.foc_sim import FOCResult, design_config, machine_k_T, simulate_foc
-from gpcdrive.sim.simulate import simulate
+from gpcdrive.sim.foc_sim import FOCResult
 
 SMALL = ["sim.t_end=0.25", "sim.w0=40", "sim.steps=[[0.01, 40.5]]"]  # no limit reached
 
@@ -40,13 +39,13 @@ def linear_loop(design, w_ref, act_num, act_den, y0=40.0):
 @pytest.fixture(scope="module")
 def small_step():
     c = cfg.load(overrides=SMALL)
-    return c, simulate_foc(c)
+    return c, c.with_overrides({"sim.drive": "foc"}).simulate()
 
 
 def test_speed_response_matches_design_model(small_step):
     c, r = small_step
     assert np.max(np.abs(r.i_sq_ref)) < 1.0 and r.extra["u_saturated"].max() == 0.0
-    d = design_config(c).design()
+    d = c.with_overrides({"sim.drive": "foc"}).design_config().design()
     step = 0.5
     # design model: current loop = one period dead time (eq. 5, d = 1)
     y_dead = linear_loop(d, r.w_ref, np.array([0.0, 1.0]), np.array([1.0]))
@@ -64,7 +63,8 @@ def test_speed_response_matches_design_model(small_step):
 def test_substep_convergence_smooth(small_step):
     """Linear shaft: successive differences shrink 16x per doubling (RK4, 4th order)."""
     c, _ = small_step
-    runs = {n: simulate_foc(c.with_overrides({"sim.substeps": n})) for n in (1, 2, 4, 8)}
+    runs = {n: c.with_overrides({"sim.substeps": n, "sim.drive": "foc"}).simulate()
+            for n in (1, 2, 4, 8)}
     diffs = [np.max(np.abs(runs[2 * n].w_drive - runs[n].w_drive)) for n in (1, 2, 4)]
     ratios = [diffs[0] / diffs[1], diffs[1] / diffs[2]]
     assert all(12 < q < 20 for q in ratios), (diffs, ratios)  # measured 16.0, 16.0
@@ -74,16 +74,17 @@ def test_substep_convergence_smooth(small_step):
 def test_substep_convergence_backlash():
     """With backlash (kinks inside a step) the order drops, the error still converges."""
     c = cfg.load(overrides=["sim.t_end=0.25", "plant.backlash_deg=2.52"])
-    ref = simulate_foc(c.with_overrides({"sim.substeps": 128}))
-    err = {n: np.max(np.abs(simulate_foc(c.with_overrides({"sim.substeps": n})).w_drive
-                            - ref.w_drive)) for n in (1, 4, 16)}
+    ref = c.with_overrides({"sim.substeps": 128, "sim.drive": "foc"}).simulate()
+    err = {n: np.max(np.abs(
+        c.with_overrides({"sim.substeps": n, "sim.drive": "foc"}).simulate().w_drive
+        - ref.w_drive)) for n in (1, 4, 16)}
     assert err[1] < 2e-3  # rad/s, on a 10 rad/s step (measured 4.7e-4)
     assert err[16] < err[1] / 4  # measured ratio 13
 
 
 def test_simulate_dispatches_to_foc_and_metrics():
     c = cfg.load(overrides=["sim.drive=foc", "sim.t_end=0.1", "sim.steps=[[0.01, 41.0]]"])
-    r = simulate(c)
+    r = c.simulate()
     assert isinstance(r, FOCResult)
     m = r.metrics()
     for key in ("peak_stator_current_A", "flux_error", "flux_error_rms", "overshoot_pct",
@@ -97,23 +98,24 @@ def test_simulate_dispatches_to_foc_and_metrics():
 
 def test_design_k_T_comes_from_the_machine():
     c = cfg.load(overrides=["machine.L_lr=0.03", "plant.k_T=99.0"])
-    kT = machine_k_T(c)
+    kT = c.foc_drive().k_T
     L_r = 0.2 + 0.03
     assert kT == pytest.approx(1.5 * 2 * 0.2 / L_r * 0.6, rel=1e-12)  # 1.5 p L_m/L_r Psi
-    dc = design_config(c)
+    dc = c.with_overrides({"sim.drive": "foc"}).design_config()
     assert dc["plant"]["k_T"] == pytest.approx(kT)
-    r = simulate_foc(c.with_overrides({"sim.t_end": 0.05, "sim.steps": [[0.01, 41.0]]}))
+    r = c.with_overrides({"sim.t_end": 0.05, "sim.steps": [[0.01, 41.0]],
+                          "sim.drive": "foc"}).simulate()
     assert r.metrics()["k_T_design"] == pytest.approx(kT)
     # default machine: the same 1.71 Nm/A the two-mass preset assumes
-    assert machine_k_T(cfg.load()) == pytest.approx(cfg.load()["plant"]["k_T"], rel=1e-12)
+    assert cfg.load().foc_drive().k_T == pytest.approx(cfg.load()["plant"]["k_T"], rel=1e-12)
 
 
 def test_pi_speed_controller_and_sensor_models():
     c = cfg.load(overrides=["sim.t_end=0.4", "sim.controller=pi", "sim.encoder_lines=65536",
                             "sim.noise_std_rad_s=0.05", "sim.seed=7",
                             "sim.steps=[[0.01, 42.0]]"])
-    r1 = simulate_foc(c)
-    r2 = simulate_foc(c)
+    r1 = c.with_overrides({"sim.drive": "foc"}).simulate()
+    r2 = c.with_overrides({"sim.drive": "foc"}).simulate()
     np.testing.assert_array_equal(r1.w_meas, r2.w_meas)  # seeded: reproducible
     assert np.all(np.isfinite(r1.w_drive))
     assert r1.metrics()["stable"]
@@ -124,7 +126,8 @@ def test_foc_metrics_survive_npz_round_trip(tmp_path):
     from gpcdrive.sim.foc_sim import foc_metrics
     from gpcdrive.sim.result import SimulationResult
 
-    r = simulate_foc(cfg.load(overrides=["sim.t_end=0.05", "sim.steps=[[0.01, 41.0]]"]))
+    r = cfg.load(overrides=["sim.t_end=0.05", "sim.steps=[[0.01, 41.0]]",
+                            "sim.drive='foc'"]).simulate()
     back = SimulationResult.from_npz(r.to_npz(tmp_path / "foc.npz"))
     m, m_back = r.metrics(), foc_metrics(back)
     for key in ("peak_stator_current_A", "flux_error", "flux_error_rms", "k_T_design"):

@@ -11,7 +11,6 @@ import pytest
 
 from gpcdrive import config as cfg
 from gpcdrive.sim import foc_kernel as fk
-from gpcdrive.sim.foc_sim import simulate_foc
 
 TS = 1 / 3000
 U_DC = 565.0
@@ -36,7 +35,7 @@ def test_svpwm_volt_seconds(rng):
 @pytest.fixture(scope="module")
 def both():
     base = ["sim.t_end=0.2", "sim.w0=40", "sim.steps=[[0.01, 40.5]]"]
-    return {pwm: simulate_foc(cfg.load(overrides=[*base, f"drive.pwm='{pwm}'"]))
+    return {pwm: cfg.load(overrides=[*base, f"drive.pwm='{pwm}'", "sim.drive='foc'"]).simulate()
             for pwm in ("averaged", "carrier")}
 
 

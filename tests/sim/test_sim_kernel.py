@@ -19,7 +19,7 @@ from gpcdrive.control.pi import PIController
 from gpcdrive.control.rst import RSTController
 from gpcdrive.sim import kernels as sk
 from gpcdrive.sim.mechanics import pack_mechanics
-from gpcdrive.sim.simulate import build_scenario, pi_gains, simulate
+from gpcdrive.sim.simulate import pack_two_mass
 
 # Np = 300: stable nominal loop for d = 0..3 (Np = 200 leaves a pole at |z| = 1.00006)
 BASE = {"sim.t_end": 0.1, "sim.steps": [[0.005, 41.0], [0.06, 39.5]], "gpc.Np": 300}
@@ -86,7 +86,7 @@ def exact_loop(c, first_order=False):
 @pytest.mark.parametrize("dead_time", [0, 1, 2])
 def test_linear_loop_equals_exact_zoh_solution(dead_time):
     c = cfg_with(control__dead_time=dead_time)
-    r = simulate(c)
+    r = c.simulate()
     w_ex, u_ex = exact_loop(c)
     assert np.max(np.abs(r.i_sq_ref)) < c["control"]["i_max"]  # linear: limit inactive
     assert np.max(np.abs(r.w_drive - 40.0)) > 0.5  # the loop moves
@@ -97,7 +97,7 @@ def test_linear_loop_equals_exact_zoh_solution(dead_time):
 
 def test_first_order_current_loop_equals_exact_solution():
     c = cfg_with(sim__current_loop="first_order", sim__current_bandwidth_hz=300.0)
-    r = simulate(c)
+    r = c.simulate()
     w_ex, u_ex = exact_loop(c, first_order=True)
     assert np.max(np.abs(r.i_sq_ref)) < c["control"]["i_max"]
     np.testing.assert_allclose(r.w_drive, w_ex, rtol=0, atol=rk4_tolerance(c))
@@ -158,12 +158,12 @@ def test_actuator_timing_is_the_design_model(dead_time):
 
 def python_loop(c):
     """The kernel's loop written in Python around the controller objects (same blocks)."""
-    sc = build_scenario(c)
+    sc = pack_two_mass(c.mechanics(), c.controller(), c.scenario())
     s, ci = c["sim"], c["control"]
     if s["controller"] == "gpc":
         ctl = RSTController(c.design(warn_unstable=False), u_max=ci["i_max"], y0=s["w0"])
     else:
-        kp, ki = pi_gains(c)
+        kp, ki = c.pi_gains()
         ctl = PIController(kp, ki, c.Ts, u_max=ci["i_max"], y0=s["w0"])
     ast = np.zeros(sk.act_state_size(sc.ap))
     sk.act_init(sc.ap, ast, 0.0)
@@ -184,7 +184,7 @@ def test_kernel_equals_python_controller_loop_step_by_step(controller):
     # saturation (i_max = 2 A) and backlash active: the nonlinear path must agree exactly
     c = cfg_with(sim__controller=controller, control__i_max=2.0, plant__backlash_deg=2.52,
                  sim__steps=[[0.005, 45.0], [0.05, 35.0]])
-    r = simulate(c)
+    r = c.simulate()
     w_py, u_py = python_loop(c)
     assert np.max(np.abs(r.i_sq_ref)) == pytest.approx(2.0)  # the limit is active
     np.testing.assert_array_equal(r.i_sq_ref, u_py)
@@ -194,12 +194,12 @@ def test_kernel_equals_python_controller_loop_step_by_step(controller):
 def test_backlash_opens_on_deceleration():
     """2.52 deg gap: zero shaft torque while the twist crosses the gap (Fig. 7 mechanism)."""
     c = cfg_with(plant__backlash_deg=2.52, sim__t_end=0.2, sim__steps=[[0.005, 35.0]])
-    r = simulate(c)
+    r = c.simulate()
     hg = math.radians(2.52) / 2
     inside = np.abs(r.twist) < hg
     assert inside.sum() > 3
     assert np.all(r.M_shaft[inside] == 0.0)
-    lin = simulate(cfg_with(sim__t_end=0.2, sim__steps=[[0.005, 35.0]]))
+    lin = cfg_with(sim__t_end=0.2, sim__steps=[[0.005, 35.0]]).simulate()
     assert np.max(np.abs(lin.w_drive - r.w_drive)) > 0.1  # the gap changes the response
 
 
@@ -210,8 +210,8 @@ def test_zero_gap_backlash_equals_linear_shaft(rng):
         assert sk.shaft_torque(th, dw, mp) == pytest.approx(p.c_T * th + p.d_T * dw,
                                                            rel=1e-14, abs=1e-12)
     # and a vanishing gap converges to the linear loop
-    a = simulate(cfg_with(plant__backlash_deg=1e-9))
-    b = simulate(cfg_with())
+    a = cfg_with(plant__backlash_deg=1e-9).simulate()
+    b = cfg_with().simulate()
     np.testing.assert_allclose(a.w_drive, b.w_drive, atol=1e-6)
 
 
@@ -219,7 +219,7 @@ def test_zero_gap_backlash_equals_linear_shaft(rng):
 def test_current_limit_never_exceeded(controller):
     c = cfg_with(sim__controller=controller, control__i_max=3.0, sim__noise_std_rad_s=0.5,
                  sim__encoder_lines=2048, plant__backlash_deg=5.0, sim__seed=7)
-    r = simulate(c)
+    r = c.simulate()
     assert np.max(np.abs(r.i_sq_ref)) <= 3.0
     assert np.max(np.abs(r.extra["i_sq"])) <= 3.0
     assert np.max(np.abs(r.i_sq_ref)) == 3.0  # reached: the test exercises the limit
@@ -229,7 +229,7 @@ def test_steady_start_with_friction_and_load():
     """Initial state balances friction and load: without steps nothing moves."""
     c = cfg_with(plant__friction_coulomb_drive_Nm=0.4, plant__friction_viscous_load_Nms=0.01,
                  sim__load_steps=[[0.0, 2.0]], sim__steps=[[0.09, 40.0]])
-    r = simulate(c)
+    r = c.simulate()
     expect_i = (0.4 + 0.01 * 40 + 2.0) / c.plant().k_T  # torque balance / k_T
     np.testing.assert_allclose(r.i_sq_ref, expect_i, rtol=1e-9)
     np.testing.assert_allclose(r.w_drive, 40.0, atol=1e-9)
@@ -238,7 +238,7 @@ def test_steady_start_with_friction_and_load():
 
 def test_load_step_is_rejected_by_integral_action():
     c = cfg_with(sim__t_end=1.5, sim__steps=[[0.0, 40.0]], sim__load_steps=[[0.02, 3.0]])
-    r = simulate(c)
+    r = c.simulate()
     assert r.w_drive[np.argmax(r.t >= 0.03)] < 40.0  # the load pulls the speed down
     assert abs(r.w_drive[-1] - 40.0) < 0.05
     assert r.i_sq_ref[-1] == pytest.approx(3.0 / c.plant().k_T, rel=1e-2)
@@ -246,4 +246,4 @@ def test_load_step_is_rejected_by_integral_action():
 
 def test_substeps_too_coarse_is_rejected():
     with pytest.raises(ValueError, match="sim.substeps"):
-        simulate(cfg_with(sim__substeps=1, control__fs=100.0, gpc__Np=20))
+        cfg_with(sim__substeps=1, control__fs=100.0, gpc__Np=20).simulate()

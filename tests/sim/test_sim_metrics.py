@@ -8,7 +8,6 @@ import pytest
 import gpcdrive.config as cfg
 from gpcdrive.analysis.metrics import STEP_KEYS, step_metrics
 from gpcdrive.sim.result import SimulationResult
-from gpcdrive.sim.simulate import simulate
 
 Ts = 1e-5
 
@@ -62,7 +61,7 @@ def test_unsettled_and_unstable_windows():
 def test_windows_split_at_steps():
     c = cfg.load().with_overrides({"gpc.Np": 300, "sim.t_end": 1.6,
                                    "sim.steps": [[0.01, 45.0], [0.8, 40.0]]})
-    r = simulate(c)
+    r = c.simulate()
     m = r.metrics()
     assert len(m["steps"]) == 2
     assert m["steps"][0]["w_from"] == 40.0 and m["steps"][1]["w_from"] == 45.0
@@ -77,7 +76,7 @@ def test_windows_split_at_steps():
 def test_result_roundtrip(tmp_path):
     c = cfg.load().with_overrides({"sim.t_end": 0.02, "sim.steps": [[0.005, 41.0]],
                                    "gpc.Np": 300})
-    r = simulate(c)
+    r = c.simulate()
     r2 = SimulationResult.from_npz(r.to_npz(tmp_path / "r.npz"))
     for name in ("t", "w_ref", "w_drive", "w_load", "w_meas", "M_shaft", "i_sq_ref", "twist"):
         np.testing.assert_array_equal(getattr(r, name), getattr(r2, name))

@@ -9,7 +9,6 @@ from scipy.signal import lfilter
 import gpcdrive.config as cfg
 from gpcdrive.control.pi import PIController, loop_delay_s, pi_rst, tune_pi
 from gpcdrive.sim import sensors as sn
-from gpcdrive.sim.simulate import pi_gains, simulate
 
 # ---- random numbers ---------------------------------------------------------------------------
 
@@ -45,9 +44,9 @@ def test_noise_run_is_reproducible_and_seed_dependent():
     base = {"sim.t_end": 0.05, "sim.steps": [[0.01, 41.0]], "sim.noise_std_rad_s": 0.05,
             "gpc.Np": 300}
     c = cfg.load().with_overrides(base)
-    a, b = simulate(c), simulate(c)
+    a, b = c.simulate(), c.simulate()
     np.testing.assert_array_equal(a.w_meas, b.w_meas)
-    other = simulate(c.with_overrides({"sim.seed": 1}))
+    other = c.with_overrides({"sim.seed": 1}).simulate()
     assert not np.array_equal(a.w_meas, other.w_meas)
     n = a.w_meas - a.w_drive
     assert 0.04 < n.std() < 0.06  # 151 samples of N(0, 0.05): se of std ~ 0.003
@@ -146,9 +145,9 @@ def test_pi_poles_predict_the_simulation(tuning, stable):
     c = cfg.load().with_overrides({"sim.controller": "pi", "pi.tuning": tuning,
                                    "sim.t_end": 0.3, "sim.steps": [[0.01, 40.1]],
                                    "control.i_max": 1e6})
-    kp, ki = pi_gains(c)
+    kp, ki = c.pi_gains()
     assert pi_rst(kp, ki, c.model()).is_stable() is stable
-    r = simulate(c)
+    r = c.simulate()
     tail = r.w_drive[-300:] - 40.1
     if stable:
         assert np.max(np.abs(tail)) < 0.01  # settled within 10 % of the 0.1 rad/s step
@@ -159,7 +158,7 @@ def test_pi_poles_predict_the_simulation(tuning, stable):
 def test_explicit_tuning_requires_gains():
     c = cfg.load().with_overrides({"sim.controller": "pi", "pi.tuning": "explicit"})
     with pytest.raises(ValueError, match="pi.kp"):
-        simulate(c)
-    r = simulate(c.with_overrides({"pi.kp": 2.0, "pi.ki": 30.0, "sim.t_end": 0.02,
-                                   "sim.steps": [[0.01, 41.0]]}))
+        c.simulate()
+    r = c.with_overrides({"pi.kp": 2.0, "pi.ki": 30.0, "sim.t_end": 0.02,
+                          "sim.steps": [[0.01, 41.0]]}).simulate()
     assert r.n == 61

@@ -14,7 +14,6 @@ from gpcdrive import config as cfg
 from gpcdrive.analysis.metrics import run_metrics
 from gpcdrive.design.gpc import GPCSettings, design_gpc
 from gpcdrive.plant.discrete import discretize
-from gpcdrive.sim.simulate import simulate
 from gpcdrive.tune import (
     PAPER_OPERATING_POINT,
     SearchSpace,
@@ -73,7 +72,7 @@ def test_best_meets_spec_on_every_plant_recomputed(tuned, conf):
         c = conf.with_overrides({"sim.J_load_ratio": ratio, "plant.backlash_deg": bl,
                                  "sim.steps": [[0.01, w0 + 10.0], [0.31, w0]],
                                  "sim.t_end": 0.61})
-        m = run_metrics(simulate(c, des))
+        m = run_metrics(c.simulate(des))
         assert m["stable"]
         for st in m["steps"]:
             assert st["settling_time_s"] is not None

@@ -16,7 +16,6 @@ from gpcdrive.analysis.metrics import run_metrics
 from gpcdrive.design.gpc import GPCSettings, design_gpc
 from gpcdrive.errors import ParameterError
 from gpcdrive.plant.discrete import discretize
-from gpcdrive.sim.simulate import simulate
 from gpcdrive.tune import (
     PAPER_OPERATING_POINT,
     SearchSpace,
@@ -130,7 +129,7 @@ def good_sim_worst(conf):
         c = conf.with_overrides({"sim.J_load_ratio": r, "plant.backlash_deg": bl,
                                  "sim.steps": [[0.01, w0 + 10.0], [0.31, w0]],
                                  "sim.t_end": 0.61})
-        m = run_metrics(simulate(c, des))
+        m = run_metrics(c.simulate(des))
         for s in m["steps"]:
             worst["overshoot_pct"] = max(worst["overshoot_pct"], s["overshoot_pct"])
             st = math.inf if s["settling_time_s"] is None else s["settling_time_s"]

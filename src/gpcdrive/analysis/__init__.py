@@ -1,9 +1,9 @@
-"""Analysis of GPC/RST loops: sensitivity functions, robustness, tuning studies, interop.
+"""Analysis of GPC/RST loops: sensitivity functions, robustness, step metrics, interop.
 
 Imported here: :mod:`~gpcdrive.analysis.sensitivity` and :mod:`~gpcdrive.analysis.robustness`
-(numpy/scipy only). Import :mod:`gpcdrive.analysis.interop` (loads python-control),
-:mod:`gpcdrive.analysis.tuning` (loads the simulation) and :mod:`gpcdrive.analysis.metrics`
-explicitly.
+(numpy/scipy only). Import :mod:`gpcdrive.analysis.interop` (loads python-control) and
+:mod:`gpcdrive.analysis.metrics` explicitly. The tuning studies that run simulations live in
+:mod:`gpcdrive.studies.tuning`.
 """
 
 from gpcdrive.analysis.robustness import (

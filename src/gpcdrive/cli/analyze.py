@@ -29,14 +29,6 @@ from gpcdrive.analysis.robustness import (
     stability_boundary,
 )
 from gpcdrive.analysis.sensitivity import SensitivityResult, sensitivities
-from gpcdrive.analysis.tuning import (
-    SWEEP_KEYS,
-    TuningTable,
-    n_p_min,
-    swept_config,
-    tuning_responses,
-    tuning_sweep,
-)
 from gpcdrive.cli.common import (
     EXIT_FAILED,
     atomic_write,
@@ -51,6 +43,14 @@ from gpcdrive.config import Config
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.errors import ConfigError
 from gpcdrive.report import analysis_plots as ap
+from gpcdrive.studies.tuning import (
+    SWEEP_KEYS,
+    TuningTable,
+    n_p_min,
+    swept_config,
+    tuning_responses,
+    tuning_sweep,
+)
 
 T_ORDERS = (0, 1, 2)
 

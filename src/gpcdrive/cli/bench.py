@@ -11,9 +11,9 @@ import time
 import click
 from tqdm import tqdm
 
-from gpcdrive.analysis.tuning import computation_time_table
 from gpcdrive.cli.common import config_options, echo_json, handle_errors, load_config
 from gpcdrive.design.gpc import design_gpc
+from gpcdrive.studies.tuning import computation_time_table
 
 
 def _parse_np(text: str) -> list[int]:

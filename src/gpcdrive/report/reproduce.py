@@ -20,7 +20,6 @@ from gpcdrive import __version__
 from gpcdrive.analysis.metrics import run_metrics
 from gpcdrive.analysis.robustness import load_ratio_sweep, stability_boundary
 from gpcdrive.analysis.sensitivity import sensitivities
-from gpcdrive.analysis.tuning import computation_time_table, tuning_sweep
 from gpcdrive.config import Config
 from gpcdrive.report.analysis_plots import (
     figure_png,
@@ -31,7 +30,7 @@ from gpcdrive.report.analysis_plots import (
 )
 from gpcdrive.report.html import Claim, Section, Table, render
 from gpcdrive.report.tune_report import plot_robustness, plot_runs
-from gpcdrive.sim.simulate import simulate
+from gpcdrive.studies.tuning import computation_time_table, tuning_sweep
 from gpcdrive.tune.evaluate import TuneProblem, comparison_runs
 from gpcdrive.tune.search import tune as run_tune
 from gpcdrive.tune.spec import PAPER_OPERATING_POINT
@@ -198,7 +197,7 @@ def stage_backlash(c: Config) -> Stage:
     """Fig. 7: step response with a 2.52° backlash gap, not in the design model."""
     cb = c.with_overrides(FIG7)
     c0 = cb.with_overrides({"plant.backlash_deg": 0.0})
-    r_b, r_0 = simulate(cb), simulate(c0)
+    r_b, r_0 = cb.simulate(), c0.simulate()
     m_b, m_0 = run_metrics(r_b), run_metrics(r_0)
     st = Stage(Section("Fig. 7: backlash 2.52° (40 → 50 → 40 rad/s, i_S,max = 8 A)"))
     _fig(st, "fig7_backlash.png", plot_step_responses({"backlash 2.52°": r_b,
@@ -231,7 +230,7 @@ def stage_delta(c: Config) -> Stage:
         runs = {}
         for dl in DELTAS:
             cd = cf.with_overrides({"gpc.delta": dl})
-            runs[f"δ = {dl:g}"] = simulate(cd, cd.design(warn_unstable=False))
+            runs[f"δ = {dl:g}"] = cd.simulate(cd.design(warn_unstable=False))
         _fig(st, f"fig{fig_no}_delta_Np{Np}.png",
              plot_step_responses(runs, t_window=(0.0, FIG89["sim.t_end"])))
         tab = tuning_sweep(cf, "delta", DELTAS, simulate=True, robustness=False)
@@ -320,7 +319,7 @@ def stage_pi(c: Config) -> Stage:
         for ctl in ("gpc", "pi"):
             cc = base.with_overrides({"plant.backlash_deg": bl, "sim.controller": ctl})
             label = f"{ctl.upper()}, backlash {bl:g}°"
-            runs[label] = simulate(cc)
+            runs[label] = cc.simulate()
             mets[label] = run_metrics(runs[label])
     _fig(st, "gpc_vs_pi.png", plot_step_responses({k: v for k, v in runs.items()
                                                    if "backlash 0°" in k}))
@@ -348,7 +347,7 @@ def stage_drive(c: Config) -> Stage:
     c_model = c.with_overrides({**small, "sim.drive": "two_mass"})
     c_foc = c.with_overrides({**small, "sim.drive": "foc"})
     d = c_model.design(warn_unstable=False)
-    r_m, r_f = simulate(c_model, d), simulate(c_foc, d)
+    r_m, r_f = c_model.simulate(d), c_foc.simulate(d)
     m_m, m_f = run_metrics(r_m), r_f.metrics()  # FOC results add stator-current and flux keys
     dev = float(np.max(np.abs(r_f.w_drive - r_m.w_drive)))
     st = Stage(Section(
@@ -439,8 +438,8 @@ def stage_units(c: Config) -> Stage:
                                "gpc.current_base_A": ub})
         d = cv.design(warn_unstable=False)
         rob = load_ratio_sweep(d, p, [0.5, 1.0, 1.5])
-        m = run_metrics(simulate(cv.with_overrides(
-            {k: v for k, v in FIG89.items() if k not in ("gpc.lam", "control.i_max")}), d))
+        m = run_metrics(cv.with_overrides(
+            {k: v for k, v in FIG89.items() if k not in ("gpc.lam", "control.i_max")}).simulate(d))
         rows.append([label, d.reference_gain, *rob.max_pole_magnitude.tolist(),
                      m["overshoot_pct"], m["settling_time_s"]])
         summ[label] = {"reference_gain": d.reference_gain,

@@ -1,94 +1,172 @@
-"""Scenario assembly of the induction-machine drive (``sim.drive = "foc"``).
+"""The induction-machine drive (paper Fig. 2b) as a plant object, and its simulation.
 
-``simulate_foc(config)`` runs the paper's Fig. 2(b): IM (``[machine]``) + averaged VSI
-(``drive.U_dc``, ``drive.pwm_delay``) + two-mass mechanics with backlash and friction
-(``[plant]``, J_load × ``sim.J_load_ratio``) + R-FOC (``[drive]``) + the speed controller
-``sim.controller`` (GPC in RST form, or the PI baseline). Importing this module registers
-``"foc"`` in :data:`gpcdrive.sim.simulate.DRIVES`, so ``gpcdrive simulate --set sim.drive=foc``
-dispatches here.
+:class:`FOCDrive` = IM (:class:`~gpcdrive.plant.induction.InductionMachineParams`) + averaged
+VSI (``U_dc``, ``pwm_delay``) or carrier PWM + two-mass mechanics with backlash and friction
+(:class:`~gpcdrive.plant.nonlinear.NonlinearTwoMass`) + R-FOC settings. ``simulate(drive,
+controller, scenario)`` (:func:`gpcdrive.sim.simulate.simulate` dispatches here) runs it under
+the speed controller (GPC in RST form, or the PI baseline).
 
-The design model's torque constant comes from the machine: :func:`design_config` returns the
-configuration with ``plant.k_T = 1.5 p (L_m/L_r) Ψ_R*`` of ``[machine]`` and ``drive.psi_ref``
-(1.71 Nm/A for the defaults, the same number ``[plant]`` assumes), and the GPC (or PI) is
-designed from that configuration — ``plant.k_T`` is not read in FOC mode.
+The GPC (or PI) is designed for a two-mass model whose torque constant is the machine's,
+:attr:`FOCDrive.k_T` ``= 1.5 p (L_m/L_r) Ψ_R*`` (1.71 Nm/A for the defaults, the same number
+``[plant]`` assumes); ``mechanics.params.k_T`` is not used by the simulated drive.
 
-Initial state: steady state at ``sim.w0`` as in the two-mass simulation (shaft twisted by the
-initial load and friction torque, resting on the driving flank of the backlash), and — with
-``drive.start_magnetised`` (default) — the rotor flux at Ψ_R* on the α axis, i_sd = Ψ_R*/L_m,
+Initial state: steady state at ``scenario.w0`` as in the two-mass simulation (shaft twisted by
+the initial load and friction torque, resting on the driving flank of the backlash), and — with
+``start_magnetised`` (default) — the rotor flux at Ψ_R* on the α axis, i_sd = Ψ_R*/L_m,
 i_sq balancing the initial torque, the current-controller integrators and the PWM buffer at the
 steady-state voltage, the estimator at the true flux. Without it the machine starts
 unmagnetised (zero currents and flux) and the flux loop magnetises it first.
 
-The total current limit ``i_S,max`` is ``drive.i_s_max`` (default ``control.i_max``):
+The total current limit ``i_S,max`` is ``i_s_max`` (default ``scenario.i_max_A``):
 i_sd* ∈ [0, i_S,max] and the speed controller's limitation network gets
-±min(control.i_max, sqrt(i_S,max² - i_sd*²)) every period.
+±min(i_max_A, sqrt(i_S,max² - i_sd*²)) every period.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from gpcdrive.config import Config
 from gpcdrive.control import foc as f
 from gpcdrive.control.pi import PI_STATE_SIZE
-from gpcdrive.design.gpc import GPCDesign
-from gpcdrive.errors import ConfigError
+from gpcdrive.errors import ParameterError
 from gpcdrive.plant.induction import InductionMachineParams, steady_state_elec
+from gpcdrive.plant.nonlinear import NonlinearTwoMass
+from gpcdrive.plant.two_mass import TwoMassParams
+from gpcdrive.schema import check_fields, param
 from gpcdrive.sim import foc_kernel as fk
 from gpcdrive.sim import kernels as sk
+from gpcdrive.sim.linear import linear_max_pole_magnitude
 from gpcdrive.sim.result import SimulationResult
+from gpcdrive.sim.scenario import Scenario
 from gpcdrive.sim.sensors import SENSOR_STATE_SIZE, new_rng, pack_sensor, sensor_init
-from gpcdrive.sim.simulate import DRIVES, mechanics_setup, speed_controller
+from gpcdrive.sim.setup import Controller, controller_parts, mechanics_setup
 
 FLUX_SETTLED_REL = 0.02
 """Magnetisation counts as finished once | |ψ_r| - Ψ_R* | <= 2 % Ψ_R* (unmagnetised start)."""
 
 
-def machine(config: Config) -> InductionMachineParams:
-    """The simulated machine of ``[machine]``."""
-    m = config["machine"]
-    return InductionMachineParams(m["pole_pairs"], m["R_s"], m["R_r"], m["L_m"], m["L_ls"],
-                                  m["L_lr"])
+def _pos(default: float, doc: str, unit: str, key: str, **kw: Any) -> Any:
+    return param(default, "float", doc, unit, key=f"drive.{key}", lo=0.0, lo_open=True, **kw)
 
 
-def estimator_machine(config: Config) -> InductionMachineParams:
-    """The controller's copy of the machine: R_r, L_m scaled by ``drive.est_*_ratio``."""
-    m, d = machine(config), config["drive"]
-    return m.replace(R_r=m.R_r * d["est_R_r_ratio"], L_m=m.L_m * d["est_L_m_ratio"])
+def _flag(default: bool, doc: str, key: str) -> Any:
+    return param(default, "bool", doc, key=f"drive.{key}")
 
 
-def machine_k_T(config: Config) -> float:
-    """Torque constant 1.5 p (L_m/L_r) Ψ_R* (Nm/A) of the configured machine and flux."""
-    return machine(config).k_T(config["drive"]["psi_ref"])
+@dataclass(frozen=True)
+class FOCDrive:
+    """Induction-machine drive under rotor-flux-oriented control (SI units).
 
+    Parameters
+    ----------
+    mechanics : NonlinearTwoMass or TwoMassParams
+        The two-mass mechanics (``params.k_T`` unused: the machine makes the torque).
+    machine : InductionMachineParams
+        The simulated machine (default the assumed 5.5 kW machine).
+    U_dc : float
+        DC-link voltage (V).
+    psi_ref : float
+        Rotor-flux reference Ψ_R* (Vs).
+    i_s_max : float, optional
+        Total stator-current limit i_S,max (A); default the scenario's ``i_max_A``.
+    current_bandwidth_hz, flux_bandwidth_hz : float
+        Designed bandwidth of the PI current loops; double pole of the flux loop (Hz).
+    pwm_delay : int
+        PWM update / sampling delay (periods).
+    pwm : {"averaged", "carrier"}
+        Inverter model.
+    delay_compensation, decoupling, start_magnetised : bool
+        Angle advance for the PWM delay; cross-coupling feed-forward; magnetised start.
+    est_R_r_ratio, est_L_m_ratio : float
+        The estimator's R_r and L_m relative to the machine's (parameter mismatch).
 
-def design_config(config: Config) -> Config:
-    """``config`` with ``plant.k_T`` derived from the machine (see module docstring)."""
-    return config.with_overrides({"plant.k_T": machine_k_T(config)})
+    Examples
+    --------
+    >>> d = FOCDrive(NonlinearTwoMass(TwoMassParams.kiel2010()))
+    >>> round(d.k_T, 4)
+    1.71
+    """
 
+    mechanics: NonlinearTwoMass
+    machine: InductionMachineParams = field(default_factory=InductionMachineParams.kiel_5p5kw)
+    U_dc: float = _pos(565.0, "DC-link voltage of the averaged VSI (paper's operating point)",
+                       "V", "U_dc")
+    psi_ref: float = _pos(0.6, "rotor-flux reference Psi_R* (T-circuit rotor flux)", "Vs",
+                          "psi_ref")
+    i_s_max: float | None = _pos(None, "total stator-current limit i_S,max (default: "
+                                 "control.i_max); i_sq is limited to sqrt(i_S,max^2 - "
+                                 "i_sd*^2)", "A", "i_s_max", optional=True)
+    current_bandwidth_hz: float = _pos(200.0, "designed -3 dB bandwidth of the closed PI "
+                                       "current loops (discrete design, no overshoot up to "
+                                       "0.073 fs)", "Hz", "current_bandwidth_hz")
+    flux_bandwidth_hz: float = _pos(5.0, "double closed-loop pole -2 pi f of the I-P flux "
+                                    "loop", "Hz", "flux_bandwidth_hz")
+    pwm_delay: int = param(1, "int", "PWM update / sampling delay of the inverter", "periods",
+                           key="drive.pwm_delay", lo=0, hi=4)
+    pwm: str = param("averaged", "str", "inverter model: averaged VSI (voltage vector held "
+                     "over the period) or carrier-comparison PWM (7 switching segments per "
+                     "period, switching frequency = control.fs)", key="drive.pwm",
+                     choices=("averaged", "carrier"))
+    delay_compensation: bool = _flag(True, "advance the inverse-Park angle by (pwm_delay + "
+                                     "1/2) w_s Ts", "delay_compensation")
+    decoupling: bool = _flag(True, "feed forward cross-coupling and back-EMF voltages",
+                             "decoupling")
+    start_magnetised: bool = _flag(True, "start with the rotor flux at psi_ref (else from "
+                                   "zero flux)", "start_magnetised")
+    est_R_r_ratio: float = _pos(1.0, "estimator's R_r / machine's R_r (parameter mismatch)",
+                                "", "est_R_r_ratio")
+    est_L_m_ratio: float = _pos(1.0, "estimator's L_m / machine's L_m (parameter mismatch)",
+                                "", "est_L_m_ratio")
 
-def i_s_max(config: Config) -> float:
-    """Total stator-current limit i_S,max (A): ``drive.i_s_max`` or ``control.i_max``."""
-    v = config["drive"]["i_s_max"]
-    return config["control"]["i_max"] if v is None else v
+    def __post_init__(self) -> None:
+        if isinstance(self.mechanics, TwoMassParams):
+            object.__setattr__(self, "mechanics", NonlinearTwoMass(self.mechanics))
+        if not isinstance(self.mechanics, NonlinearTwoMass):
+            raise ParameterError("mechanics", self.mechanics, "a NonlinearTwoMass")
+        if not isinstance(self.machine, InductionMachineParams):
+            raise ParameterError("machine", self.machine, "an InductionMachineParams")
+        check_fields(self)
 
+    @property
+    def k_T(self) -> float:
+        """Torque constant 1.5 p (L_m/L_r) Ψ_R* (Nm/A): the design model's k_T."""
+        return self.machine.k_T(self.psi_ref)
 
-def foc_settings(config: Config) -> f.FOCSettings:
-    """:class:`~gpcdrive.control.foc.FOCSettings` of ``[drive]``."""
-    d = config["drive"]
-    return f.FOCSettings(
-        current_bandwidth_hz=d["current_bandwidth_hz"], flux_bandwidth_hz=d["flux_bandwidth_hz"],
-        psi_ref=d["psi_ref"], i_s_max=i_s_max(config), i_q_max=config["control"]["i_max"],
-        U_dc=d["U_dc"], pwm_delay=d["pwm_delay"], delay_compensation=d["delay_compensation"],
-        decoupling=d["decoupling"])
+    @property
+    def estimator_machine(self) -> InductionMachineParams:
+        """The controller's copy of the machine: R_r, L_m scaled by ``est_*_ratio``."""
+        m = self.machine
+        return m.replace(R_r=m.R_r * self.est_R_r_ratio, L_m=m.L_m * self.est_L_m_ratio)
+
+    def foc_settings(self, i_max_A: float) -> f.FOCSettings:
+        """:class:`~gpcdrive.control.foc.FOCSettings` with the speed loop's limit i_max_A."""
+        return f.FOCSettings(
+            current_bandwidth_hz=self.current_bandwidth_hz,
+            flux_bandwidth_hz=self.flux_bandwidth_hz, psi_ref=self.psi_ref,
+            i_s_max=i_max_A if self.i_s_max is None else self.i_s_max, i_q_max=i_max_A,
+            U_dc=self.U_dc, pwm_delay=self.pwm_delay,
+            delay_compensation=self.delay_compensation, decoupling=self.decoupling)
+
+    def with_load_ratio(self, ratio: float) -> FOCDrive:
+        """A copy with the mechanics' J_load multiplied by ``ratio``."""
+        vals = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        vals["mechanics"] = self.mechanics.with_load_ratio(ratio)
+        return FOCDrive(**vals)
+
+    def record(self) -> dict[str, dict[str, Any]]:
+        """``[drive]`` and ``[machine]`` as configuration-shaped data."""
+        d = {k: getattr(self, k) for k in self.__dataclass_fields__
+             if k not in ("mechanics", "machine")}
+        m = self.machine
+        return {"drive": d, "machine": {k: getattr(m, k) for k in m.__dataclass_fields__}}
 
 
 @dataclass
-class FOCScenario:
+class FOCPackedRun:
     """Packed kernel arguments of one FOC run (float64 arrays, SI units)."""
 
     n_steps: int
@@ -115,7 +193,6 @@ class FOCScenario:
     u_buf: np.ndarray
     U_dc: float
     carrier: bool
-    config: Config
 
     def kernel_args(self) -> tuple[Any, ...]:
         """Arguments of :func:`~gpcdrive.sim.foc_kernel.run_foc` (fresh copies of all state)."""
@@ -132,31 +209,37 @@ class FOCScenario:
         return out
 
 
-def build_foc_scenario(config: Config, design: GPCDesign | None = None,
-                       iq_ext: np.ndarray | None = None,
-                       excitation: np.ndarray | None = None) -> FOCScenario:
-    """Pack a FOC run of ``config``; ``iq_ext`` (A, one value per period) replaces the speed
-    controller by a given q-current reference (current-loop studies); ``excitation`` (A, one
-    value per period from k = 0) is added to the speed controller's output instead
-    (identification experiments)."""
-    dc = design_config(config)
-    s = dc["sim"]
-    Ts = dc.Ts
-    m = machine(dc)
-    st = foc_settings(dc)
-    n_sub = s["substeps"]
-    ms = mechanics_setup(dc)
+def build_foc_run(drive: FOCDrive, controller: Controller | None, scenario: Scenario,
+                  iq_ext: np.ndarray | None = None,
+                  excitation: np.ndarray | None = None, Ts: float | None = None
+                  ) -> FOCPackedRun:
+    """Pack a FOC run; ``iq_ext`` (A, one value per period) replaces the speed controller by
+    a given q-current reference (current-loop studies; ``controller`` may then be None and
+    ``Ts`` gives the sampling time); ``excitation`` (A, one value per period from k = 0) is
+    added to the speed controller's output instead (identification experiments)."""
+    if controller is not None:
+        kind, coef, cstate, Ts = controller_parts(controller)
+    elif iq_ext is None or Ts is None:
+        raise ParameterError("controller", None, "a GPCDesign, RST or PIController (None "
+                             "only with iq_ext and Ts)")
+    Ts = float(Ts)  # type: ignore[arg-type]
+    m = drive.machine
+    st = drive.foc_settings(scenario.i_max_A)
+    n_sub = scenario.substeps
+    ms = mechanics_setup(drive.mechanics, scenario, Ts)
     mp, ref_k, ref_v, load_k, load_v = ms.mp, ms.ref_k, ms.ref_v, ms.load_k, ms.load_v
     M_load0, w0, xm0, M_motor0, n = ms.M_load0, ms.w0, ms.x0, ms.M_motor0, ms.n_steps
 
     psi = st.psi_ref
-    magnetised = dc["drive"]["start_magnetised"]
+    magnetised = drive.start_magnetised
     i_sq0 = M_motor0 / m.k_T(psi) if magnetised else 0.0
     i_d0 = m.magnetising_current(psi)
     if magnetised and math.hypot(i_d0, i_sq0) > st.i_s_max:
-        raise ConfigError(f"sim.w0 = {w0} is invalid: the steady start needs |i_s| = "
-                          f"{math.hypot(i_d0, i_sq0):.4g} A > i_S,max = {st.i_s_max} A")
-    fp = f.pack_foc(estimator_machine(dc), st, Ts)
+        raise ParameterError("sim.w0", w0, f"a speed whose steady start needs |i_s| <= "
+                             f"i_S,max = {st.i_s_max} A (it needs "
+                             f"{math.hypot(i_d0, i_sq0):.4g} A)")
+    est = drive.estimator_machine
+    fp = f.pack_foc(est, st, Ts)
     fs = np.zeros(f.FOC_STATE_SIZE)
     x0 = np.zeros(fk.N_X)
     x0[fk.X_WD:fk.X_TW + 1] = xm0  # [w_drive, w_load, twist]
@@ -167,39 +250,56 @@ def build_foc_scenario(config: Config, design: GPCDesign | None = None,
         x0[fk.X_ELEC:fk.X_ELEC + 4] = xe0
         u_dq = m.steady_state_voltage(psi, i_sq0, w0)
         if math.hypot(*u_dq) > st.U_max:
-            raise ConfigError(f"sim.w0 = {w0} is invalid: the steady start needs |u_s| = "
-                              f"{math.hypot(*u_dq):.4g} V > U_dc/sqrt(3) = {st.U_max:.4g} V")
+            raise ParameterError("sim.w0", w0, f"a speed whose steady start needs |u_s| <= "
+                                 f"U_dc/sqrt(3) = {st.U_max:.4g} V (it needs "
+                                 f"{math.hypot(*u_dq):.4g} V)")
         w_s = m.pole_pairs * w0 + m.slip_speed(psi, i_sq0)
         for j in range(nd):  # voltages already queued for periods 0..nd-1, at mid-period angle
             ang = (j + 0.5) * w_s * Ts
             cs, sn = math.cos(ang), math.sin(ang)
             u_buf[j] = (cs * u_dq[0] - sn * u_dq[1], sn * u_dq[0] + cs * u_dq[1])
         # the estimator starts in its own steady state for the true i_sd (exact if no mismatch)
-        est = estimator_machine(dc)
         f.foc_init_steady(fp, fs, xe0, w0, u_dq, psi_hat=(est.L_m * xe0[0], est.L_m * xe0[1]))
 
     if iq_ext is not None:
         kind = fk.CTL_EXTERNAL
         iq = np.ascontiguousarray(iq_ext, dtype=np.float64)
         if iq.shape != (n,):
-            raise ConfigError(f"iq_ext has shape {iq.shape}: allowed ({n},), one per period")
+            raise ParameterError("iq_ext", f"array of shape {iq.shape}",
+                                 f"shape ({n},), one value per period")
         coef = np.zeros(2)
         cstate = np.zeros(PI_STATE_SIZE)
     else:
-        kind, coef, cstate = speed_controller(dc, design)
         iq = (np.zeros(0) if excitation is None
               else np.ascontiguousarray(excitation, dtype=np.float64))
         if iq.ndim != 1 or not np.all(np.isfinite(iq)):
-            raise ConfigError("excitation is invalid: allowed a 1-D array of finite values (A)")
+            raise ParameterError("excitation", f"array of shape {iq.shape}",
+                                 "a 1-D array of finite values (A)")
     if kind != fk.CTL_EXTERNAL:
         lim = st.i_q_max if st.i_q_max is not None else st.i_s_max
         sk.ctl_init(kind, coef, cstate, w0, i_sq0, -lim, lim)
-    sp = pack_sensor(s["encoder_lines"], s["noise_std_rad_s"], Ts)
+    sp = pack_sensor(scenario.encoder_lines, scenario.noise_std_rad_s, Ts)
     ss = np.zeros(SENSOR_STATE_SIZE)
     sensor_init(sp, ss, 0.0, w0)
-    return FOCScenario(n, n_sub, Ts, x0, mp, m.pack(), fp, fs, kind, coef, cstate, sp, ss,
-                       new_rng(s["seed"]), ref_k, ref_v, w0, load_k, load_v, M_load0, iq,
-                       u_buf, st.U_dc, dc["drive"]["pwm"] == "carrier", dc)
+    return FOCPackedRun(n, n_sub, Ts, x0, mp, m.pack(), fp, fs, kind, coef, cstate, sp, ss,
+                        new_rng(scenario.seed), ref_k, ref_v, w0, load_k, load_v, M_load0, iq,
+                        u_buf, st.U_dc, drive.pwm == "carrier")
+
+
+def run_record(drive: FOCDrive, scenario: Scenario) -> dict[str, dict[str, Any]]:
+    """Configuration-shaped provenance of a FOC run: scenario, ``[plant]`` (with the design
+    torque constant ``k_T`` of the machine), ``[drive]`` and ``[machine]``."""
+    mech = drive.mechanics
+    p = mech.params
+    rec = scenario.record()
+    rec["plant"] = {"J_drive": p.J_drive, "J_load": p.J_load, "c_T": p.c_T, "d_T": p.d_T,
+                    "k_T": drive.k_T, "backlash_deg": mech.backlash_deg,
+                    "friction_coulomb_drive_Nm": mech.friction_coulomb_drive_Nm,
+                    "friction_viscous_drive_Nms": mech.friction_viscous_drive_Nms,
+                    "friction_coulomb_load_Nm": mech.friction_coulomb_load_Nm,
+                    "friction_viscous_load_Nms": mech.friction_viscous_load_Nms}
+    rec.update(drive.record())
+    return rec
 
 
 def flux_error(t: np.ndarray, psi: np.ndarray, psi_ref: float,
@@ -222,17 +322,23 @@ def flux_error(t: np.ndarray, psi: np.ndarray, psi_ref: float,
             "t_magnetised_s": float(t[k0])}
 
 
-def simulate_foc(config: Config, design: GPCDesign | None = None) -> SimulationResult:
+def simulate_foc(drive: FOCDrive, controller: Controller, scenario: Scenario, *,
+                 excitation: np.ndarray | None = None) -> FOCResult:
     """Closed-loop run of the IM drive (see module docstring); signals of
-    :data:`gpcdrive.sim.foc_kernel.OUT_NAMES` beyond the core ones go to ``extra``."""
-    sc = build_foc_scenario(config, design)
-    out = sc.run()
+    :data:`gpcdrive.sim.foc_kernel.OUT_NAMES` beyond the core ones go to ``extra``.
+
+    The linear half of the verdict is that of the two-mass model with the machine's k_T and
+    the scenario's dead time (the current loops are not in the linear model)."""
+    run = build_foc_run(drive, controller, scenario, excitation=excitation)
+    out = run.run()
     sig = dict(zip(fk.OUT_NAMES, out, strict=True))
     core = ("w_ref", "w_drive", "w_load", "w_meas", "M_shaft", "i_sq_ref", "twist")
     extra = {k: v for k, v in sig.items() if k not in core}
+    lin = linear_max_pole_magnitude(drive.mechanics.params.replace(k_T=drive.k_T), controller,
+                                    scenario, "deadtime")
     return FOCResult(
-        t=np.arange(sc.n_steps) * sc.Ts, Ts=sc.Ts, config=sc.config.data, extra=extra,
-        **{k: sig[k] for k in core})
+        t=np.arange(run.n_steps) * run.Ts, Ts=run.Ts, config=run_record(drive, scenario),
+        extra=extra, linear_max_pole_magnitude=lin, **{k: sig[k] for k in core})
 
 
 def foc_metrics(result: SimulationResult) -> dict[str, Any]:
@@ -255,5 +361,3 @@ class FOCResult(SimulationResult):
         """Metrics of :func:`~gpcdrive.analysis.metrics.run_metrics` plus the FOC ones."""
         return {**super().metrics(), **foc_metrics(self)}
 
-
-DRIVES["foc"] = simulate_foc

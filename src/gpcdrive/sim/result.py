@@ -16,7 +16,6 @@ from typing import Any
 
 import numpy as np
 
-from gpcdrive.analysis.metrics import run_metrics
 from gpcdrive.fileio import atomic_write
 
 CORE_SIGNALS = ("t", "w_ref", "w_drive", "w_load", "w_meas", "M_shaft", "i_sq_ref", "twist")
@@ -39,6 +38,10 @@ class SimulationResult:
     Ts: float
     config: dict[str, Any] = field(default_factory=dict)
     extra: dict[str, np.ndarray] = field(default_factory=dict)
+    linear_max_pole_magnitude: float | None = None
+    """Largest closed-loop pole magnitude of the simulated loop's linear part (see
+    :func:`gpcdrive.sim.simulate.linear_loop`); None if unknown. The run verdict
+    (:mod:`gpcdrive.analysis.verdict`) requires it < 1."""
 
     def __post_init__(self) -> None:
         n = np.asarray(self.t).size
@@ -90,6 +93,8 @@ class SimulationResult:
         buf = io.BytesIO()
         arrays = {name: getattr(self, name) for name in CORE_SIGNALS}
         arrays.update({f"extra__{k}": np.asarray(v) for k, v in self.extra.items()})
+        if self.linear_max_pole_magnitude is not None:
+            arrays["linear_max_pole_magnitude"] = np.float64(self.linear_max_pole_magnitude)
         np.savez(buf, Ts=np.float64(self.Ts), config_json=np.array(json.dumps(self.config)),
                  **arrays)
         return buf.getvalue()
@@ -106,11 +111,17 @@ class SimulationResult:
         with np.load(path, allow_pickle=False) as z:
             kw = {name: z[name] for name in CORE_SIGNALS}
             extra = {k[len("extra__"):]: z[k] for k in z.files if k.startswith("extra__")}
+            lin = (float(z["linear_max_pole_magnitude"])
+                   if "linear_max_pole_magnitude" in z.files else None)
             return cls(**kw, Ts=float(z["Ts"]), config=json.loads(str(z["config_json"])),
-                       extra=extra)
+                       extra=extra, linear_max_pole_magnitude=lin)
 
     def metrics(self) -> dict[str, Any]:
         """Step metrics, see :func:`gpcdrive.analysis.metrics.run_metrics`."""
+        # delegated upwards like plot(): metrics are a function of a result (analysis layer,
+        # above sim); the import is deferred so that sim does not depend on analysis
+        from gpcdrive.analysis.metrics import run_metrics  # noqa: PLC0415
+
         tol = self.config.get("sim", {}).get("stable_tol_pct", 10.0)
         return run_metrics(self, stable_tol_pct=tol)
 

@@ -9,7 +9,7 @@ configuration) and tabulates
   analysis.ratio_max]``;
 * with ``simulate=True``: the step metrics of a closed-loop time simulation of the configured
   scenario (overshoot, settling time, peak shaft torque, peak current of the first step), from
-  :func:`gpcdrive.sim.simulate.simulate` and :func:`gpcdrive.analysis.metrics.run_metrics`.
+  :meth:`gpcdrive.config.Config.simulate` and :func:`gpcdrive.analysis.metrics.run_metrics`.
 
 Also: N_p,min of eq. (16) and the per-step computation time of both runtime forms vs N_p
 (Table II), measured with ``time.perf_counter`` over many ``.step()`` calls.
@@ -35,7 +35,6 @@ from gpcdrive.control.rst import RSTController, TimeDomainGPC
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.errors import ParameterError
 from gpcdrive.sim.result import SimulationResult
-from gpcdrive.sim.simulate import simulate as run_simulation
 
 SWEEP_KEYS: dict[str, str] = {
     "delta": "gpc.delta",
@@ -143,7 +142,7 @@ def design_analysis(config: Config, design: GPCDesign, robustness: bool = True
 
 def simulation_metrics(config: Config, design: GPCDesign) -> dict[str, Any]:
     """The simulation columns (:data:`SIM_COLUMNS`): first step of the configured scenario."""
-    m = run_metrics(run_simulation(config, design))
+    m = run_metrics(config.simulate(design))
     return {
         "overshoot_pct": m["overshoot_pct"],
         "settling_time_s": m["settling_time_s"],
@@ -178,7 +177,7 @@ def tuning_responses(config: Config, param: str, values: Sequence[float]
     out = {}
     for v in values:
         c = swept_config(config, param, v)
-        out[float(v)] = run_simulation(c, c.design(warn_unstable=False))
+        out[float(v)] = c.simulate(c.design(warn_unstable=False))
     return out
 
 

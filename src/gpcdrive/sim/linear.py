@@ -1,0 +1,110 @@
+"""The linear part of a simulated loop, for the stability verdict of every run.
+
+A simulation combines a plant, a speed controller and a scenario. Its *linear part* is:
+
+* the controller as an RST object — a GPC design's exact RST form, an RST as given, or a PI
+  controller's unsaturated law with its feedback filters (``PIController.rst``);
+* the plant's linear two-mass model (``TwoMassParams``; backlash, Coulomb and viscous friction
+  left out), ZOH-discretised at the controller's ``Ts`` with the scenario's dead time and —
+  for ``current_loop = "first_order"`` — the first-order current lag of
+  ``current_bandwidth_hz`` (:func:`~gpcdrive.plant.discrete.discretize_with_current_lag`).
+  The induction-machine drive passes its mechanics with the machine's k_T and
+  ``current_loop = "deadtime"``: its closed current loops are approximated by the scenario's
+  dead time (the paper's eq. 5; flux taken constant at Ψ_R*, PI current loops and PWM delay
+  not modelled).
+
+Also left out everywhere: the current limit (the loop is judged unsaturated), encoder
+quantisation and measurement noise. The closed-loop poles are the roots of
+``P = R ΔA + z^-(d+1) B S`` (:meth:`gpcdrive.design.rst.RST.poles`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from gpcdrive.control.pi import PIController
+from gpcdrive.design.gpc import GPCDesign
+from gpcdrive.design.rst import RST
+from gpcdrive.errors import ParameterError
+from gpcdrive.plant.discrete import DiscreteModel, discretize, discretize_with_current_lag
+from gpcdrive.plant.two_mass import TwoMassParams
+
+__all__ = ["controller_rst", "linear_loop", "linear_max_pole_magnitude"]
+
+
+def controller_rst(controller: GPCDesign | RST | PIController, model: DiscreteModel) -> RST:
+    """The unsaturated law of a speed controller as an RST object (for ``model``'s Ts)."""
+    if isinstance(controller, GPCDesign):
+        return controller.rst
+    if isinstance(controller, RST):
+        return controller
+    if isinstance(controller, PIController):
+        return controller.rst(model)
+    raise ParameterError("controller", type(controller).__name__,
+                         "a GPCDesign, RST or PIController")
+
+
+def _controller_Ts(controller: GPCDesign | RST | PIController) -> float:
+    if isinstance(controller, GPCDesign):
+        return controller.rst.Ts
+    return float(controller.Ts)
+
+
+def linear_loop(params: TwoMassParams, controller: GPCDesign | RST | PIController,
+                scenario: Any, current_loop: str | None = None) -> tuple[RST, DiscreteModel]:
+    """``(controller as RST, linear plant model)`` of a simulated loop (see module docstring).
+
+    Parameters
+    ----------
+    params : TwoMassParams
+        The linear part of the simulated plant (the real one, not the design model).
+    controller : GPCDesign, RST or PIController
+        The speed controller that runs; its sampling time is the run's.
+    scenario : Scenario
+        Gives ``dead_time``, ``current_loop`` and ``current_bandwidth_hz``.
+    current_loop : {"deadtime", "first_order"}, optional
+        Overrides ``scenario.current_loop`` (the FOC drive passes ``"deadtime"``).
+
+    Returns
+    -------
+    (RST, DiscreteModel)
+        ``rst.max_pole_magnitude(model)`` is the linear stability figure of the run.
+
+    Example
+    -------
+    >>> from gpcdrive.design.gpc import GPCSettings, design_gpc
+    >>> from gpcdrive.sim.scenario import Scenario
+    >>> p = TwoMassParams.kiel2010()
+    >>> d = design_gpc(discretize(p, 1 / 3000, 1), GPCSettings(N_p=200), warn_unstable=False)
+    >>> rst, model = linear_loop(p, d, Scenario())
+    >>> round(rst.max_pole_magnitude(model), 6)
+    1.000056
+    """
+    Ts = _controller_Ts(controller)
+    d = int(scenario.dead_time)
+    mode = current_loop or scenario.current_loop
+    if mode == "first_order":
+        tau = 1.0 / (2.0 * math.pi * float(scenario.current_bandwidth_hz))
+        model = discretize_with_current_lag(params, Ts, d, tau)
+    else:
+        model = discretize(params, Ts, d)
+    return controller_rst(controller, model), model
+
+
+def linear_max_pole_magnitude(params: TwoMassParams,
+                              controller: GPCDesign | RST | PIController, scenario: Any,
+                              current_loop: str | None = None) -> float:
+    """Largest closed-loop pole magnitude of :func:`linear_loop` (< 1: linearly stable).
+
+    Example
+    -------
+    >>> from gpcdrive.design.gpc import GPCSettings, design_gpc
+    >>> from gpcdrive.sim.scenario import Scenario
+    >>> p = TwoMassParams.kiel2010()
+    >>> d = design_gpc(discretize(p, 1 / 3000, 1), GPCSettings(N_p=600))
+    >>> linear_max_pole_magnitude(p, d, Scenario()) < 1
+    True
+    """
+    rst, model = linear_loop(params, controller, scenario, current_loop)
+    return rst.max_pole_magnitude(model)

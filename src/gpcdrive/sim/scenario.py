@@ -1,0 +1,160 @@
+"""What is simulated, as objects: the run (:class:`Scenario`) and the mechanics it drives.
+
+A closed-loop simulation combines three independent objects (like motulator's
+``Simulation(model, control)``):
+
+* a **plant** — :class:`~gpcdrive.plant.TwoMassParams` (linear shaft, no friction),
+  :class:`~gpcdrive.plant.nonlinear.NonlinearTwoMass` (backlash and friction added) or
+  :class:`~gpcdrive.sim.foc_sim.FOCDrive` (induction machine + inverter + R-FOC);
+* a **controller** — a :class:`~gpcdrive.design.GPCDesign`, an
+  :class:`~gpcdrive.design.RST` or a :class:`~gpcdrive.control.pi.PIController`;
+* a **scenario** — :class:`Scenario`: duration, initial speed, reference and load steps,
+  current limit, current-loop model, speed sensor, integration sub-steps.
+
+Every field of :class:`Scenario` is declared once with its unit and range
+(:func:`gpcdrive.schema.param`); the configuration's ``[sim]`` keys (and ``control.i_max``,
+``control.dead_time``) are derived from these declarations.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from gpcdrive.errors import ParameterError
+from gpcdrive.schema import check_fields, param, to_config_value
+
+Pairs = tuple[tuple[float, float], ...]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One closed-loop run (SI units), independent of plant and controller.
+
+    Parameters
+    ----------
+    t_end : float
+        Simulated time (s); the run has ``floor(t_end/Ts) + 1`` samples.
+    w0 : float
+        Initial speed and reference (rad/s); the run starts in steady state there.
+    steps : sequence of (t_s, w_rad_s)
+        Reference steps from ``w0``, times in increasing order, all <= ``t_end``.
+    load_steps : sequence of (t_s, M_load_Nm)
+        Load-torque steps (a step at t = 0 is the initial load torque).
+    i_max_A : float
+        Limit ±i_max of the q-current reference i_sq* (A).
+    dead_time : int
+        Dead time d of the current loop / PWM (control periods; the paper's d = 1).
+    current_loop : {"deadtime", "first_order"}
+        Actuator model: pure dead time, or dead time and a first-order lag.
+    current_bandwidth_hz : float
+        Bandwidth of the first-order current loop (Hz).
+    substeps : int
+        RK4 sub-steps per control period.
+    noise_std_rad_s : float
+        White noise on the measured motor speed (rad/s).
+    encoder_lines : int
+        Encoder counts per revolution (0: ideal speed sensor).
+    seed : int
+        Noise seed.
+    stable_tol_pct : float
+        Tolerance of the stability verdict of the step metrics (%).
+
+    Examples
+    --------
+    >>> sc = Scenario(t_end=2.0, w0=40.0, steps=[(0.02, 50.0), (1.02, 40.0)], i_max_A=8.0)
+    >>> sc.steps
+    ((0.02, 50.0), (1.02, 40.0))
+    >>> sc.n_steps(1 / 3000)
+    6001
+    """
+
+    t_end: float = param(0.3, "float", "simulated time", "s", key="sim.t_end", lo=0.0,
+                         lo_open=True, hi=3600.0)
+    w0: float = param(40.0, "float", "initial speed and reference", "rad/s", key="sim.w0")
+    steps: Pairs = param(((0.01, 50.0), (0.15, 40.0)), "pairs",
+                         "reference steps [[t_s, w_rad_s], ...] from w0", key="sim.steps",
+                         min_items=1)
+    load_steps: Pairs = param((), "pairs", "load-torque steps [[t_s, M_load_Nm], ...]",
+                              key="sim.load_steps")
+    i_max_A: float = param(8.0, "float", "limit of the q-current reference i_sq*", "A",
+                           key="control.i_max", lo=0.0, lo_open=True)
+    dead_time: int = param(1, "int", "current-loop / PWM dead time d of eq. (5)", "samples",
+                           key="control.dead_time", lo=0, hi=1000)
+    current_loop: str = param("deadtime", "str", "actuator model", key="sim.current_loop",
+                              choices=("deadtime", "first_order"))
+    current_bandwidth_hz: float = param(500.0, "float", "bandwidth of the first-order current "
+                                        "loop", "Hz", key="sim.current_bandwidth_hz", lo=0.0,
+                                        lo_open=True)
+    substeps: int = param(10, "int", "integration sub-steps per control period (RK4)",
+                          key="sim.substeps", lo=1, hi=10_000)
+    noise_std_rad_s: float = param(0.0, "float", "white noise on the measured motor speed",
+                                   "rad/s", key="sim.noise_std_rad_s", lo=0.0)
+    encoder_lines: int = param(0, "int", "encoder counts per revolution as the counter sees "
+                               "them (4x the lines for x4 quadrature; 0: ideal speed sensor)",
+                               key="sim.encoder_lines", lo=0, hi=10_000_000)
+    seed: int = param(0, "int", "noise seed", key="sim.seed", lo=0, hi=2**32 - 1)
+    stable_tol_pct: float = param(10.0, "float", "stability verdict: a step window is stable "
+                                  "if its |speed error| ends below this % of the step size or "
+                                  "still decays (see analysis.metrics)", "%",
+                                  key="sim.stable_tol_pct", lo=0.0, lo_open=True)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        for name in ("steps", "load_steps"):
+            for t, _ in getattr(self, name):
+                if t > self.t_end:
+                    what = "reference" if name == "steps" else "load"
+                    raise ParameterError(
+                        f"sim.{name}", to_config_value(getattr(self, name)),
+                        f"{what} steps at t <= sim.t_end = {self.t_end} s (a {what} step at "
+                        f"t = {t} s lies after sim.t_end)")
+
+    def replace(self, **changes: Any) -> Scenario:
+        """A copy with some fields changed (validated again).
+
+        Examples
+        --------
+        >>> Scenario().replace(t_end=1.0).t_end
+        1.0
+        """
+        return Scenario(**{**asdict(self), **changes})
+
+    def n_steps(self, Ts: float) -> int:
+        """Number of samples ``floor(t_end/Ts) + 1`` at sampling time ``Ts`` (s)."""
+        return int(math.floor(self.t_end / Ts + 1e-9)) + 1
+
+    @property
+    def initial_load_Nm(self) -> float:
+        """Load torque at t = 0 (Nm): the last load step at t = 0, else 0."""
+        at0 = [m for t, m in self.load_steps if t == 0.0]
+        return float(at0[-1]) if at0 else 0.0
+
+    def record(self) -> dict[str, dict[str, Any]]:
+        """The scenario as configuration-shaped data ``{"sim": {...}, "control": {...}}``
+        (what a :class:`~gpcdrive.sim.result.SimulationResult` keeps as its provenance)."""
+        out: dict[str, dict[str, Any]] = {}
+        for fl in self.__dataclass_fields__.values():
+            sec, key = fl.metadata["gpcdrive.spec"].key.split(".")
+            out.setdefault(sec, {})[key] = to_config_value(getattr(self, fl.name))
+        return out
+
+
+def step_indices(pairs: Pairs | list[list[float]], Ts: float) -> tuple[np.ndarray, np.ndarray]:
+    """Sample indices (first sampling instant at or after t) and values of a step profile.
+
+    Examples
+    --------
+    >>> k, v = step_indices(((0.02, 50.0),), 1 / 3000)
+    >>> int(k[0]), float(v[0])
+    (60, 50.0)
+    """
+    k = np.array([math.ceil(t / Ts - 1e-9) for t, _ in pairs], dtype=np.int64)
+    v = np.array([w for _, w in pairs], dtype=np.float64)
+    return k, v
+
+
+__all__ = ["Scenario", "step_indices"]

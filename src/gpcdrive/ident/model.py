@@ -1,0 +1,101 @@
+"""The model that is fitted: eq. (3) behind a zero-order hold and a loop delay.
+
+From the sampled q-current reference i_sq*(k) (held over each period) to the motor speed
+sampled at the period start, the two-mass plant ``k_T G(s)`` of eq. (3) gives exactly
+``H_zoh(z) = C (z I - Φ)^-1 Γ`` (Φ = e^{A Ts}, Γ = ∫ e^{A t} B dt), which equals
+``z^-1 B(z^-1)/A(z^-1)`` of :func:`gpcdrive.plant.discrete.discretize`. The current loop and
+PWM add a delay τ (s): ``H(e^{jωTs}) = H_zoh(e^{jωTs}) e^{-jωτ}``; with τ = d Ts this is the
+design model ``z^-(d+1) B/A`` exactly, a fractional τ approximates a fast current loop's lag.
+
+Fit parameters (:data:`PARAM_NAMES`) are taken in logarithms (all positive; relative
+uncertainty) except the delay, in samples.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg import expm
+from scipy.signal import lfilter
+
+from gpcdrive.plant.discrete import discretize
+from gpcdrive.plant.two_mass import TwoMassParams
+
+PARAM_NAMES = ("J_drive", "J_load", "c_T", "d_T", "delay_s")
+"""Fitted parameters: inertias (kg m²), stiffness (Nm/rad), damping (Nm s/rad), delay (s)."""
+
+D_T_FLOOR = 1e-9
+"""Smallest d_T the fit represents (Nm s/rad): the log parametrisation needs d_T > 0."""
+
+
+def zoh_frf(plant: TwoMassParams, f_hz: np.ndarray, Ts: float, delay_s: float = 0.0
+            ) -> np.ndarray:
+    """Frequency response i_sq* → sampled motor speed ((rad/s)/A) of ``plant`` behind a ZOH
+    and a delay.
+
+    Parameters
+    ----------
+    plant : TwoMassParams
+        Two-mass plant with k_T.
+    f_hz : ndarray
+        Frequencies (Hz), 0 < f < 1/(2 Ts).
+    Ts : float
+        Sampling time (s).
+    delay_s : float
+        Loop delay beyond the ZOH (s); ``d Ts`` reproduces the design model.
+
+    Returns
+    -------
+    ndarray
+        Complex response at ``f_hz``.
+
+    Example
+    -------
+    >>> p = TwoMassParams.kiel2010()
+    >>> H = zoh_frf(p, np.array([1.0]), 1 / 3000)
+    >>> round(float(abs(H[0]) * p.J_total * 2 * np.pi / p.k_T), 2)   # rigid body at 1 Hz
+    1.0
+    """
+    Ac, Bc, Cc, _ = plant.state_space()
+    n = Ac.shape[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n] = Ac
+    M[:n, n:] = Bc
+    E = expm(M * Ts)
+    Phi, Gam = E[:n, :n], E[:n, n]
+    f = np.asarray(f_hz, dtype=float)
+    z = np.exp(2j * np.pi * f * Ts)
+    mats = z[:, None, None] * np.eye(n) - Phi[None, :, :]
+    x = np.linalg.solve(mats, np.broadcast_to(Gam.astype(complex), (f.size, n))[..., None])
+    H = (Cc[0] @ x[..., 0].T)
+    return H * np.exp(-2j * np.pi * f * delay_s)
+
+
+def plant_of(theta: np.ndarray, k_T: float) -> tuple[TwoMassParams, float]:
+    """``(TwoMassParams, delay_s)`` of the fit vector ``[ln J_drive, ln J_load, ln c_T,
+    ln d_T, delay/Ts]`` (delay returned in samples; multiply by Ts)."""
+    Jd, Jl, c, d = np.exp(theta[:4])
+    return TwoMassParams(float(Jd), float(Jl), float(c), float(d), k_T), float(theta[4])
+
+
+def theta_of(plant: TwoMassParams, delay_samples: float) -> np.ndarray:
+    """Inverse of :func:`plant_of`."""
+    return np.array([math.log(plant.J_drive), math.log(plant.J_load), math.log(plant.c_T),
+                     math.log(max(plant.d_T, D_T_FLOOR)), delay_samples])
+
+
+def simulate_output(plant: TwoMassParams, delay_s: float, Ts: float, u: np.ndarray
+                    ) -> np.ndarray:
+    """Speed deviation (rad/s) of the fitted model driven by ``u`` (A, deviation from its
+    first sample): ``z^-1 B/A`` of the ZOH model, the delay split into whole samples and a
+    linear interpolation of the input for the fraction (exact for τ = d Ts)."""
+    m = discretize(plant, Ts, 0)
+    num, den = m.num, m.A
+    q = delay_s / Ts
+    k = int(math.floor(q))
+    a = q - k
+    du = np.asarray(u, dtype=float) - float(u[0])
+    shifted = np.concatenate([np.zeros(k + 1), du])[: du.size + 1]
+    ud = (1 - a) * shifted[1:] + a * shifted[:-1]
+    return lfilter(num, den, ud)

@@ -285,7 +285,7 @@ def read_input_text(path: str | Path, what: str, max_bytes: int = MAX_INPUT_BYTE
         # (not the name) so the checked file is the one read
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
-        raise InputFileError(label, "no such file") from None
+        raise InputFileError(label, "cannot read (no such file)") from None
     except IsADirectoryError:
         raise InputFileError(label, "not a regular file (a directory)") from None
     except OSError as e:

@@ -25,7 +25,7 @@ from gpcdrive.cli.common import (
     prepare_out_dir,
 )
 from gpcdrive.cli.execopts import check_workers, executor_options, open_executor
-from gpcdrive.config import SCHEMA
+from gpcdrive.config import SCHEMA, load_file
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec.chunked import atomic_write_lines
 from gpcdrive.jsonio import dumps
@@ -77,12 +77,8 @@ def parse_grid(items: tuple[str, ...], grid_file: str | None) -> dict[str, list[
     """The grid spec ``{"section.key": [values]}`` of ``--grid`` options and ``--grid-file``."""
     spec: dict[str, list[Any]] = {}
     if grid_file is not None:
-        try:
-            doc = tomllib.loads(Path(grid_file).read_text("utf-8"))
-        except OSError as e:
-            raise ConfigError(f"--grid-file {grid_file!r}: cannot read ({e.strerror})") from None
-        except tomllib.TOMLDecodeError as e:
-            raise ConfigError(f"--grid-file {grid_file!r}: malformed TOML ({e})") from None
+        # a regular UTF-8 file within the input size limit, TOML (errors name the file)
+        doc = load_file(grid_file, "--grid-file")
         table = doc.get("sweep")
         if not isinstance(table, dict) or not table:
             raise ConfigError(f"--grid-file {grid_file!r}: needs a non-empty [sweep] table of "

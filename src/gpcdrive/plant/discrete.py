@@ -102,6 +102,43 @@ class DiscreteModel:
         return control.tf(np.pad(num, (0, n - num.size)), np.pad(den, (0, n - den.size)), self.Ts)
 
 
+MAX_MODE_TS = 1e4
+"""Largest |s|·Ts of a continuous mode the ZOH model accepts (beyond it exp(s·Ts) under- or
+overflows and the matrix exponential loses all accuracy)."""
+
+GAIN_PER_SAMPLE_RANGE = (1e-100, 1e100)
+"""Allowed k_T·Ts/J_total (rad/s per A per sample): the GPC gains scale with its inverse."""
+
+
+def check_sampling(plant: TwoMassParams, Ts: float) -> None:
+    """Refuse plant/sampling combinations whose sampled model is not representable in double
+    precision, naming the config keys and their values (raises :class:`ParameterError`).
+
+    Example
+    -------
+    >>> check_sampling(TwoMassParams.kiel2010(), 1 / 3000)   # fine: |s|·Ts = 0.08
+    """
+    keys = (f"plant.J_drive = {plant.J_drive:g}, plant.J_load = {plant.J_load:g}, "
+            f"plant.c_T = {plant.c_T:g}, plant.d_T = {plant.d_T:g}")
+    fs = f"control.fs = {1.0 / Ts:g}" if Ts > 0 else f"Ts = {Ts:g}"
+    with np.errstate(all="ignore"):
+        coeffs = np.array([plant.J_drive * plant.J_load, plant.d_T * plant.J_total,
+                           plant.c_T * plant.J_total])
+        s = np.roots(coeffs) if np.all(np.isfinite(coeffs)) and coeffs[0] > 0 else [np.inf]
+        fastest = float(np.max(np.abs(s))) * Ts if len(s) else 0.0
+        gain = plant.k_T * Ts / plant.J_total
+    if not math.isfinite(fastest) or fastest > MAX_MODE_TS:
+        raise ParameterError(f"the fastest shaft mode |s|·Ts of {keys}, {fs}",
+                             float(f"{fastest:.3g}"),
+                             f"|s|·Ts <= {MAX_MODE_TS:g} (beyond it the sampled model is not "
+                             "representable in double precision)")
+    lo, hi = GAIN_PER_SAMPLE_RANGE
+    if not (lo <= gain <= hi):
+        raise ParameterError(f"the gain per sample k_T·Ts/(J_drive + J_load) of plant.k_T = "
+                             f"{plant.k_T:g}, {fs}, J_drive + J_load = {plant.J_total:g}",
+                             float(f"{gain:.3g}"), f"[{lo:g}, {hi:g}] rad/s per A")
+
+
 def discretize(plant: TwoMassParams, Ts: float, d: int = 1) -> DiscreteModel:
     """ZOH discretisation of ``k_T·G(s)`` (eq. 3, 4) with a dead time of ``d`` samples (eq. 5).
 
@@ -111,6 +148,7 @@ def discretize(plant: TwoMassParams, Ts: float, d: int = 1) -> DiscreteModel:
     """
     Ts = check_positive("Ts", Ts)
     d = check_dead_time(d)
+    check_sampling(plant, Ts)
     Ac, Bc, Cc, _ = plant.state_space()
     n = Ac.shape[0]
     M = np.zeros((n + 1, n + 1))

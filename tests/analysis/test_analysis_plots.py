@@ -9,10 +9,11 @@ from matplotlib.text import Annotation
 
 import gpcdrive as g
 from gpcdrive import config as cfg
-from gpcdrive.analysis import interop, robustness, sensitivity, tuning
+from gpcdrive.analysis import interop, robustness, sensitivity
 from gpcdrive.analysis.robustness import load_ratio_sweep
 from gpcdrive.analysis.sensitivity import sensitivities
 from gpcdrive.report import analysis_plots as ap
+from gpcdrive.studies import tuning
 from gpcdrive.studies.tuning import tuning_responses, tuning_sweep
 
 

@@ -41,7 +41,7 @@ def test_simulate_json_keys_and_files(tmp_path):
 def test_simulate_text_table():
     r = CliRunner().invoke(cli, ["simulate", "--set", "sim.controller=pi", *SHORT])
     assert r.exit_code == 0, r.output
-    assert "41->40" in r.stdout and "run:" in r.stdout
+    assert "41 -> 40 rad/s" in r.stdout and "run:" in r.stdout
 
 
 @pytest.mark.parametrize("args,needle", [

@@ -19,6 +19,25 @@ of the run) on the *true* motor speed (not the measured one):
   limit cycle outside the band is not. ``settled``: the 2 % band was reached and kept.
 
 Steps with Δ = 0 give ``None`` for overshoot, settling and rise time.
+
+Each step also carries ``window_s`` (its window's length, s), ``settling_text`` (words:
+``"12.3 ms"`` or ``"not settled within 0.98 s"``, for tables), ``converging`` (the
+simulation's evidence above) and ``stable``: ``converging`` and the linear verdict of the run
+(see :mod:`gpcdrive.analysis.verdict`), so no step is called stable in a loop whose poles say
+otherwise.
+
+Top level of :func:`run_metrics` (which step a figure describes is in its name):
+
+* ``worst_<key>`` for ``overshoot_pct, settling_time_s, rise_time_s, peak_shaft_torque_Nm,
+  peak_current_A, iae, final_speed_error``: the worst over all steps (largest; the final
+  error with the largest magnitude; ``worst_settling_time_s`` is None if any step did not
+  settle, and ``worst_settling_text`` says which).
+* the un-prefixed keys ``overshoot_pct`` … ``final_speed_error`` at top level are kept for
+  scripts of 0.1 and are the **first step's** values (``steps[0][key]``); tables print the
+  ``worst_*`` figures or the per-step list.
+* ``stable``, ``simulation_stable``, ``linear_stable``, ``max_pole_magnitude``,
+  ``stability_reason``: the run verdict of :func:`gpcdrive.analysis.verdict.stability_verdict`;
+  ``settled``: every step with Δ ≠ 0 settled.
 """
 
 from __future__ import annotations
@@ -28,12 +47,24 @@ from typing import Any
 
 import numpy as np
 
+from gpcdrive.analysis.verdict import settling_text, stability_verdict
+
 DECAY_FACTOR = 0.98
 """A window that has not settled counts as stable if its error envelope still decays by this
 factor between the two halves of its last 20 %."""
 
 STEP_KEYS = ("overshoot_pct", "settling_time_s", "rise_time_s", "peak_shaft_torque_Nm",
              "peak_current_A", "iae", "final_speed_error", "stable")
+
+FIGURE_KEYS = STEP_KEYS[:-1]
+"""Step figures that have a worst-over-steps value ``worst_<key>`` at the top level."""
+
+WORST_KEYS = tuple(f"worst_{k}" for k in FIGURE_KEYS)
+"""Top-level keys of the worst figures over all steps."""
+
+VERDICT_KEYS = ("stable", "simulation_stable", "linear_stable", "max_pole_magnitude",
+                "stability_reason")
+"""Top-level keys of the run verdict."""
 
 
 def _first_crossing(t: np.ndarray, x: np.ndarray, level: float) -> float | None:
@@ -62,7 +93,7 @@ def _converging(err: np.ndarray, delta: float, stable_tol_pct: float) -> bool:
 
 def _window_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray,
                     i_sq_ref: np.ndarray, t_step: float, w_prev: float, w_new: float,
-                    stable_tol_pct: float) -> dict[str, Any]:
+                    stable_tol_pct: float, window_s: float | None = None) -> dict[str, Any]:
     finite = bool(np.all(np.isfinite(w)) and np.all(np.isfinite(M_shaft))
                   and np.all(np.isfinite(i_sq_ref)))
     dt = float(t[1] - t[0]) if t.size > 1 else 0.0
@@ -76,8 +107,13 @@ def _window_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np
         "iae": float(np.sum(np.abs(w_ref - w)) * dt) if finite else math.inf,
         "final_speed_error": float(err[-1]),
     }
-    m["stable"] = finite and _converging(err, delta, stable_tol_pct)
+    if window_s is None:
+        window_s = float(t[-1] - t_step) if t.size else 0.0
+    m["window_s"] = window_s
+    m["converging"] = finite and _converging(err, delta, stable_tol_pct)
+    m["stable"] = m["converging"]
     m["settled"] = False
+    m["settling_text"] = settling_text(None, None if delta == 0.0 else window_s)
     if delta == 0.0 or not finite:
         return m
     sgn = 1.0 if delta > 0 else -1.0
@@ -89,6 +125,7 @@ def _window_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np
     elif outside[-1] < w.size - 1:
         m["settling_time_s"] = float(t[outside[-1] + 1] - t_step)
     m["settled"] = m["settling_time_s"] is not None
+    m["settling_text"] = settling_text(m["settling_time_s"], window_s)
     progress = sgn * (w - w_prev)
     t10 = _first_crossing(t, progress, 0.1 * abs(delta))
     t90 = _first_crossing(t, progress, 0.9 * abs(delta))
@@ -125,19 +162,60 @@ def step_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.nd
         if not np.any(sel):
             w_prev = wn
             continue
+        end = t_next if math.isfinite(t_next) else float(t[-1])
         out.append(_window_metrics(t[sel], np.asarray(w_ref)[sel], np.asarray(w)[sel],
                                    np.asarray(M_shaft)[sel], np.asarray(i_sq_ref)[sel],
-                                   ts, w_prev, wn, stable_tol_pct))
+                                   ts, w_prev, wn, stable_tol_pct, end - ts))
         w_prev = wn
     return out
 
 
-def run_metrics(result: Any, stable_tol_pct: float = 10.0) -> dict[str, Any]:
-    """Metrics of a :class:`~gpcdrive.sim.result.SimulationResult`.
+def _worst(per: list[dict[str, Any]]) -> dict[str, Any]:
+    """``worst_<key>`` over the steps (see module docstring)."""
+    out: dict[str, Any] = {}
+    for k in FIGURE_KEYS:
+        vals = [s[k] for s in per if s[k] is not None]
+        if k == "final_speed_error":
+            out[f"worst_{k}"] = max(vals, key=abs) if vals else None
+        else:
+            out[f"worst_{k}"] = max(vals) if vals else None
+    moving = [s for s in per if s["w_to"] != s["w_from"]]
+    unsettled = [s for s in moving if s["settling_time_s"] is None]
+    if unsettled:
+        out["worst_settling_time_s"] = None
+        s0 = unsettled[0]
+        out["worst_settling_text"] = f"{s0['settling_text']} (step at {s0['t_step_s']:g} s)"
+    elif moving:
+        out["worst_settling_text"] = settling_text(out["worst_settling_time_s"], None)
+    else:
+        out["worst_settling_text"] = "—"
+    return out
 
-    Top level: the metrics of the first step (keys :data:`STEP_KEYS`), except ``stable``, the
-    verdict of the whole run (every step stable and every signal finite); ``steps``: the
-    list of all steps' metrics; plus run-wide peaks.
+
+def run_metrics(result: Any, stable_tol_pct: float = 10.0) -> dict[str, Any]:
+    """Metrics of a :class:`~gpcdrive.sim.result.SimulationResult` (see module docstring).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run; its ``config["sim"]`` gives the steps and ``w0``, its
+        ``linear_max_pole_magnitude`` (if set) the linear half of the verdict.
+    stable_tol_pct : float
+        Tolerance of the convergence test (% of the step size).
+
+    Returns
+    -------
+    dict
+        ``worst_*`` figures, the run verdict, ``steps`` (one dict per step), the first step's
+        figures under their 0.1 names, and run-wide peaks.
+
+    Example
+    -------
+    >>> import gpcdrive.config as cfg
+    >>> c = cfg.load(overrides=["sim.t_end=0.05", "sim.steps=[[0.01, 41.0]]"])
+    >>> m = run_metrics(c.simulate())
+    >>> m["stable"], m["max_pole_magnitude"] < 1
+    (True, True)
     """
     sim = result.config.get("sim", {}) if isinstance(result.config, dict) else {}
     steps = sim.get("steps", [])
@@ -146,16 +224,26 @@ def run_metrics(result: Any, stable_tol_pct: float = 10.0) -> dict[str, Any]:
                        steps, w0, stable_tol_pct)
     finite = all(bool(np.all(np.isfinite(a))) for a in
                  (result.w_drive, result.w_load, result.M_shaft, result.i_sq_ref))
-    top: dict[str, Any] = {k: None for k in STEP_KEYS}
-    if per:
-        top.update({k: per[0][k] for k in STEP_KEYS})
-    else:  # no reference step: judge the whole run against w0
-        whole = _window_metrics(result.t, result.w_ref, result.w_drive, result.M_shaft,
-                                result.i_sq_ref, float(result.t[0]), float(w0), float(w0),
-                                stable_tol_pct)
-        top.update({k: whole[k] for k in STEP_KEYS})
-        per_stable = [whole["stable"]]
-    top["stable"] = finite and (all(s["stable"] for s in per) if per else per_stable[0])
+    if not per:  # no reference step: judge the whole run against w0
+        per_eval = [_window_metrics(result.t, result.w_ref, result.w_drive, result.M_shaft,
+                                    result.i_sq_ref, float(result.t[0]), float(w0), float(w0),
+                                    stable_tol_pct)]
+    else:
+        per_eval = per
+    sim_ok = finite and all(s["converging"] for s in per_eval)
+    bad = [s for s in per_eval if not s["converging"]]
+    detail = ("signals not finite" if not finite else
+              "; ".join(f"no convergence after the step at {s['t_step_s']:g} s" for s in bad))
+    t_end = float(result.t[-1]) if result.t.size else 0.0
+    verdict = stability_verdict(getattr(result, "linear_max_pole_magnitude", None), sim_ok,
+                                float(result.Ts), t_end, detail)
+    for s in per_eval:
+        s["stable"] = bool(s["converging"] and verdict["linear_stable"] is not False)
+    top: dict[str, Any] = _worst(per_eval)
+    top.update(verdict)
+    top["settled"] = all(s["settled"] for s in per_eval if s["w_to"] != s["w_from"])
+    first = per_eval[0]
+    top.update({k: first[k] for k in FIGURE_KEYS})
     top["steps"] = per
     top["run_peak_shaft_torque_Nm"] = float(np.max(np.abs(result.M_shaft))) if finite else None
     top["run_peak_current_A"] = float(np.max(np.abs(result.i_sq_ref))) if finite else None

@@ -14,6 +14,7 @@ pole pair, and a small-gain robust-stability margin from the multiplicative unce
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -113,10 +114,42 @@ def resonant_pole_damping(poles: np.ndarray, Ts: float, f_hint_hz: float | None 
 # ---- sweeps ------------------------------------------------------------------------------------
 
 
-def _track(pole_sets: list[np.ndarray]) -> np.ndarray:
+def _assign(prev: np.ndarray, p: np.ndarray, im_tol: float = 1e-9) -> np.ndarray:
+    """``p`` reordered to continue the branches ``prev`` (minimum total displacement,
+    :func:`scipy.optimize.linear_sum_assignment`).
+
+    At a bifurcation — a complex pair of ``prev`` that lands on two real poles — the branch
+    of the upper member (Im > 0) continues with the real pole of larger magnitude, the lower
+    member with the smaller one. Without this rule the choice between the two real poles,
+    which move away from the collision point symmetrically, would depend on the grid.
+    """
+    cost = np.abs(prev[:, None] - p[None, :])
+    rows, cols = linear_sum_assignment(cost)
+    nxt = np.empty_like(prev)
+    nxt[rows] = p[cols]
+    done: set[int] = set()
+    for a in np.flatnonzero(prev.imag > im_tol):
+        b = int(np.argmin(np.abs(prev - np.conj(prev[a]))))
+        if b in done or b == a or prev[b].imag >= -im_tol:
+            continue
+        if abs(nxt[a].imag) <= im_tol and abs(nxt[b].imag) <= im_tol:
+            hi, lo = sorted((nxt[a], nxt[b]), key=abs, reverse=True)
+            nxt[a], nxt[b] = hi, lo
+        done.update((int(a), b))
+    return nxt
+
+
+def _track(pole_sets: list[np.ndarray],
+           poles_at: Callable[[float], np.ndarray] | None = None,
+           values: np.ndarray | None = None, max_depth: int = 6) -> np.ndarray:
     """Order the poles of consecutive sets so that each column is a continuous branch.
 
-    Sets of unequal size are padded with nan (dead-time sweeps change the loop order).
+    Neighbouring sets are matched by :func:`_assign`. With ``poles_at`` (poles as a function
+    of the swept value) and ``values``, an interval whose poles move more than a third of the
+    smallest distance between two poles is subdivided (up to ``2**max_depth`` sub-steps) and
+    tracked through the intermediate values, so the branches do not depend on how coarse the
+    output grid is. Sets of unequal size are padded with nan (dead-time sweeps change the loop
+    order) and start new branches sorted by magnitude.
     """
     n = max(p.size for p in pole_sets)
     out = np.full((len(pole_sets), n), complex(np.nan, np.nan))
@@ -125,12 +158,32 @@ def _track(pole_sets: list[np.ndarray]) -> np.ndarray:
         if prev is None or p.size != n or np.any(np.isnan(prev)):
             order = np.argsort(-np.abs(p), kind="stable")
             out[k, : p.size] = p[order]
+        elif poles_at is None or values is None:
+            out[k] = _assign(prev, p)
         else:
-            cost = np.abs(prev[:, None] - p[None, :])
-            rows, cols = linear_sum_assignment(cost)
-            out[k, rows] = p[cols]
+            out[k] = _track_interval(prev, float(values[k - 1]), float(values[k]), p,
+                                     poles_at, max_depth)
         prev = out[k]
     return out
+
+
+def _track_interval(prev: np.ndarray, a: float, b: float, p_b: np.ndarray,
+                    poles_at: Callable[[float], np.ndarray], depth: int) -> np.ndarray:
+    nxt = _assign(prev, p_b)
+    if depth <= 0 or prev.size < 2:
+        return nxt
+    gaps = np.abs(prev[:, None] - prev[None, :])
+    np.fill_diagonal(gaps, np.inf)
+    sep = float(np.min(gaps))
+    move = float(np.max(np.abs(nxt - prev)))
+    if move <= sep / 3.0:
+        return nxt
+    mid = 0.5 * (a + b)
+    p_mid = poles_at(mid)
+    if p_mid.size != prev.size:
+        return nxt
+    half = _track_interval(prev, a, mid, p_mid, poles_at, depth - 1)
+    return _track_interval(half, mid, b, p_b, poles_at, depth - 1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -214,7 +267,8 @@ def parameter_sweep(design: GPCDesign | RST, plant: TwoMassParams, param: str,
         raise ParameterError("values", list(vals), "at least one value")
     models = [varied_model(rst, plant, param, v) for v in vals]
     pole_sets = [rst.poles(m) for m in models]
-    poles = _track(pole_sets)
+    poles = _track(pole_sets, None if param == "dead_time" else
+                   (lambda v: rst.poles(varied_model(rst, plant, param, v))), vals)
     mags = np.array([np.max(np.abs(p)) for p in pole_sets])
     zeta = np.array([resonant_pole_damping(p, rst.Ts, varied_plant(plant, param, v).resonance_hz
                                            ).zeta for p, v in zip(pole_sets, vals, strict=True)])

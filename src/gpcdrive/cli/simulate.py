@@ -9,18 +9,17 @@ import click
 
 from gpcdrive.cli.common import (
     EXIT_FAILED,
-    atomic_write,
     config_options,
     echo_json,
     handle_errors,
     load_config,
     output_options,
+    output_set,
     prepare_out_dir,
 )
 from gpcdrive.sim.result import SimulationResult
-from gpcdrive.sim.simulate import simulate as run_simulation
 
-COLUMNS = (("overshoot_pct", "overshoot %", "{:.2f}"), ("settling_time_s", "t_settle s", "{:.4f}"),
+COLUMNS = (("overshoot_pct", "overshoot %", "{:.2f}"), ("settling_text", "t_settle (2 %)", "{}"),
            ("rise_time_s", "t_rise s", "{:.4f}"), ("peak_shaft_torque_Nm", "M_shaft,max Nm",
                                                    "{:.3f}"),
            ("peak_current_A", "i_sq,max A", "{:.3f}"), ("iae", "IAE rad", "{:.4g}"),
@@ -29,34 +28,49 @@ COLUMNS = (("overshoot_pct", "overshoot %", "{:.2f}"), ("settling_time_s", "t_se
 
 def _cell(v: Any, fmt: str) -> str:
     if v is None:
-        return "-"
+        return "—"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
     return fmt.format(v)
 
 
 def metrics_table(m: dict[str, Any]) -> str:
-    """Plain-text table: one row per reference step."""
+    """Plain-text table: one row per reference step, then the worst over all steps and the
+    run verdict with its reason (the linear poles and the simulation's evidence)."""
     head = ["step"] + [h for _, h, _ in COLUMNS]
     rows = []
     for s in m["steps"]:
-        step = f"{s['w_from']:g}->{s['w_to']:g} @ {s['t_step_s']:g}s"
+        step = f"{s['w_from']:g} -> {s['w_to']:g} rad/s @ {s['t_step_s']:g} s"
         rows.append([step] + [_cell(s[k], f) for k, _, f in COLUMNS])
+    if len(m["steps"]) > 1:
+        worst = {k: m.get(f"worst_{k}") for k, _, _ in COLUMNS}
+        worst["settling_text"] = m.get("worst_settling_text")
+        worst["stable"] = m["stable"]
+        rows.append(["worst over all steps"] + [_cell(worst[k], f) for k, _, f in COLUMNS])
     widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head))]
     lines = ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in [head, *rows]]
     lines.append(f"run: {'stable' if m['stable'] else 'NOT stable'}, peak |M_shaft| "
                  f"{_cell(m['run_peak_shaft_torque_Nm'], '{:.3f}')} Nm, peak |i_sq*| "
                  f"{_cell(m['run_peak_current_A'], '{:.3f}')} A")
+    if m.get("stability_reason"):
+        lines.append(m["stability_reason"])
     return "\n".join(lines)
 
 
+OUTPUT_SET = ("sim.csv", "sim.png", "sim.npz")
+"""The files of one ``simulate --out`` run: replaced together (a stale sim.npz is removed)."""
+
+
 def write_outputs(result: SimulationResult, out_dir, npz: bool = False) -> list[str]:
-    """Write ``sim.csv`` and ``sim.png`` (and ``sim.npz``) to ``out_dir``; returns the paths."""
+    """Write ``sim.csv`` and ``sim.png`` (and ``sim.npz``) to ``out_dir`` as one output set
+    (all replaced or none, see :func:`gpcdrive.fileio.output_set`); returns the paths."""
     from gpcdrive.report.timeplots import figure_png  # noqa: PLC0415  (matplotlib: only here)
 
-    paths = [str(result.to_csv(out_dir / "sim.csv"))]
-    atomic_write(out_dir / "sim.png", figure_png(result.plot()))
-    paths.append(str(out_dir / "sim.png"))
+    files = {"sim.csv": result.csv_text(), "sim.png": figure_png(result.plot())}
     if npz:
-        paths.append(str(result.to_npz(out_dir / "sim.npz")))
+        files["sim.npz"] = result.npz_bytes()
+    with output_set(out_dir, OUTPUT_SET) as w:
+        paths = [str(w.write(name, data)) for name, data in files.items()]
     return paths
 
 
@@ -65,7 +79,9 @@ def write_outputs(result: SimulationResult, out_dir, npz: bool = False) -> list[
 @output_options
 @click.option("--npz", is_flag=True, help="Also write sim.npz (all signals + config) to --out.")
 @click.option("--require-stable", is_flag=True,
-              help="Exit 1 if the run's stability verdict is false.")
+              help="Exit 1 if the run is not stable: a closed-loop pole of the simulated loop's "
+                   "linear part on or outside the unit circle, or a simulated response that "
+                   "does not converge.")
 @handle_errors
 def simulate(config_path: str | None, preset: str | None, overrides: tuple[str, ...],
              as_json: bool, out_dir: str | None, quiet: bool, npz: bool,
@@ -78,7 +94,7 @@ def simulate(config_path: str | None, preset: str | None, overrides: tuple[str, 
     """
     c = load_config(config_path, preset, overrides)
     out = prepare_out_dir(out_dir)
-    result = run_simulation(c)
+    result = c.simulate()
     m = result.metrics()
     files = write_outputs(result, out, npz) if out is not None else []
     if as_json:
@@ -88,4 +104,5 @@ def simulate(config_path: str | None, preset: str | None, overrides: tuple[str, 
         for f in files:
             click.echo(f"wrote {f}")
     if require_stable and not m["stable"]:
+        click.echo(f"--require-stable: {m['stability_reason']}", err=True)
         sys.exit(EXIT_FAILED)

@@ -169,3 +169,50 @@ def discretize(plant: TwoMassParams, Ts: float, d: int = 1) -> DiscreteModel:
         x = Phi @ x
     full = np.convolve(A, h)[: n + 1]  # = z^-1 B  (full[0] == 0)
     return DiscreteModel(A=A, B=full[1:], d=d, Ts=Ts)
+
+
+def discretize_with_current_lag(plant: TwoMassParams, Ts: float, d: int,
+                                tau_s: float) -> DiscreteModel:
+    """ZOH model of ``k_T·G(s)/(1 + s τ)`` with a dead time of ``d`` samples: the current
+    reference passes the dead time, then a first-order current loop of time constant ``tau_s``
+    (s), then the two-mass mechanics — the linear part of ``sim.current_loop = "first_order"``.
+
+    A(z^-1) holds the exact poles ``1, exp(s_res Ts), exp(-Ts/τ)``; B(z^-1) follows from the
+    Markov parameters of the matrix-exponential ZOH, as in :func:`discretize`.
+
+    Example
+    -------
+    >>> m = discretize_with_current_lag(TwoMassParams.kiel2010(), 1 / 3000, 1, 3.2e-4)
+    >>> m.A.size, m.B.size   # 4th order: mechanics (3) + current lag (1)
+    (5, 4)
+    """
+    Ts = check_positive("Ts", Ts)
+    d = check_dead_time(d)
+    tau = check_positive("tau_s", tau_s)
+    check_sampling(plant, Ts)
+    Am, Bm, Cm, _ = plant.state_space()
+    n = Am.shape[0] + 1
+    Ac = np.zeros((n, n))
+    Ac[:-1, :-1] = Am
+    Ac[:-1, -1:] = Bm          # torque k_T·i from the current state i
+    Ac[-1, -1] = -1.0 / tau    # i' = (u - i) / τ
+    Bc = np.zeros((n, 1))
+    Bc[-1, 0] = 1.0 / tau
+    Cc = np.zeros((1, n))
+    Cc[0, :-1] = Cm[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n] = Ac
+    M[:n, n:] = Bc
+    E = expm(M * Ts)
+    Phi, Gam = E[:n, :n], E[:n, n:]
+    s_res = np.roots([plant.J_drive * plant.J_load, plant.d_T * plant.J_total,
+                      plant.c_T * plant.J_total])
+    z_poles = np.concatenate([[1.0 + 0j], np.exp(s_res * Ts), [math.exp(-Ts / tau)]])
+    A = np.real(np.poly(z_poles))
+    h = np.zeros(n + 1)
+    x = Gam.copy()
+    for k in range(1, n + 1):
+        h[k] = float((Cc @ x)[0, 0])
+        x = Phi @ x
+    full = np.convolve(A, h)[: n + 1]
+    return DiscreteModel(A=A, B=full[1:], d=d, Ts=Ts)

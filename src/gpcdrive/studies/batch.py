@@ -37,7 +37,13 @@ _designs_lock = threading.Lock()
 
 SUMMARY_KEYS = ("overshoot_pct", "settling_time_s", "rise_time_s", "peak_shaft_torque_Nm",
                 "peak_current_A", "iae", "final_speed_error", "stable",
-                "run_peak_shaft_torque_Nm", "run_peak_current_A", "run_iae")
+                "run_peak_shaft_torque_Nm", "run_peak_current_A", "run_iae",
+                # worst over all steps and the run verdict (analysis.metrics, analysis.verdict);
+                # the un-prefixed step figures above are the first step's
+                "worst_overshoot_pct", "worst_settling_time_s", "worst_settling_text",
+                "worst_rise_time_s", "worst_peak_shaft_torque_Nm", "worst_peak_current_A",
+                "worst_final_speed_error", "simulation_stable", "linear_stable",
+                "stability_reason")
 
 SETUP_S = 3e-4
 """Estimated set-up + metrics time of one scenario (s), for the automatic chunk size."""

@@ -35,6 +35,21 @@ _EXPORTS: dict[str, str] = {
     "DiscreteModel": "gpcdrive.plant.discrete",
     "discretize": "gpcdrive.plant.discrete",
     "TwoMassParams": "gpcdrive.plant.two_mass",
+    # the simulation's object API: plant objects, the run, the entry point
+    "NonlinearTwoMass": "gpcdrive.plant.nonlinear",
+    "InductionMachineParams": "gpcdrive.plant.induction",
+    "PIController": "gpcdrive.control.pi",
+    "Scenario": "gpcdrive.sim.scenario",
+    "FOCDrive": "gpcdrive.sim.foc_sim",
+    "SimulationResult": "gpcdrive.sim.result",
+    "simulate": "gpcdrive.sim.simulate",
+    # analysis, code generation, tuning entry points
+    "sensitivities": "gpcdrive.analysis.sensitivity",
+    "load_ratio_sweep": "gpcdrive.analysis.robustness",
+    "stability_boundary": "gpcdrive.analysis.robustness",
+    "to_control": "gpcdrive.analysis.interop",
+    "generate_c": "gpcdrive.codegen.c",
+    "tune": "gpcdrive.tune.search",
 }
 
 __all__ = sorted([*_EXPORTS, "__version__"])

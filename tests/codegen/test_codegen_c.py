@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from gpcdrive import config
-from gpcdrive.cli.codegen import codegen
-from gpcdrive.codegen import generate_c, generate_from_config
+from gpcdrive import __version__, config
+from gpcdrive.cli.codegen import codegen, codegen_args
+from gpcdrive.codegen import CCode, generate_c
 from gpcdrive.codegen.verify import (
     CC,
     CFLAGS,
@@ -45,6 +45,13 @@ DESIGNS = {
     "noT_d0": ["gpc.Np=40", "gpc.T_order=0", "control.dead_time=0"],  # zero-length v history
     "Nu2_d2": ["gpc.Np=100", "gpc.Nu=2", "control.dead_time=2", "gpc.lam=[20.0, 40.0]"],
 }
+
+
+def generate_from_config(c: config.Config, **kw) -> CCode:
+    """The CLI's objects for ``c`` (design, plant, i_max, w_max), then ``generate_c``."""
+    a = codegen_args(c)
+    a.pop("w_max_rad_s")  # the Python reference runs with the default bound Y_MAX_DEFAULT
+    return generate_c(**a, **kw)
 
 
 def _config(name: str) -> config.Config:
@@ -222,7 +229,8 @@ def test_generated_text_rules():
                 "void spd_set_limit(spd_state_t *s, double u_max);", "uint32_t fault;"):
         assert api in code.header
     for rec in ("fs ", "Np, Nu     600, 1", "lambda     20.0", "delta      0.4",
-                "tau = 0.97, order 2", "i_max      8.0 A", "gpcdrive 0.1.0", "J_drive = 0.03338"):
+                "tau = 0.97, order 2", "i_max      8.0 A", f"gpcdrive {__version__}",
+                "J_drive = 0.03338"):
         assert rec in code.header
     # coefficients are written exactly: parse the double literals back
     dev = d.rst.deviation_form()

@@ -10,8 +10,10 @@ numba kernels :func:`gpcdrive.control.kernels.rst_compute` / ``rst_update`` / ``
 
 Same coefficient meaning, same order of the floating-point operations (so the double variant
 reproduces the Python kernel to the last bit on IEEE-754 hardware without FMA contraction),
-same fault behaviour (non-finite y or w: state frozen, output held at clip(u(t-1)), sticky
-fault flag and a fault counter) and the same bumpless start.
+same fault behaviour (non-finite y or w, or |y|, |w| beyond the plausibility bound
+``<PREFIX>_Y_MAX_RAD_S``: state frozen, output held at clip(u(t-1)), sticky fault flag and a
+fault counter; the applied output clamped to the limits before it enters the state) and the
+same bumpless start.
 
 The output is plain C99: one header and one source, fixed-size arrays in a struct, the
 coefficients ``static const``, no dynamic memory and no libc (``<stdint.h>`` only, a
@@ -21,7 +23,7 @@ recursion; the source refuses to compile when ``__FAST_MATH__`` is defined).
 
 Usage::
 
-    code = generate_c(design.rst, prefix="gpc", real="double", i_max_A=8.0)
+    code = generate_c(design, prefix="gpc", real="double", i_max_A=8.0, w_max_rad_s=607.2)
     (out / code.header_name).write_text(code.header)
     (out / code.source_name).write_text(code.source)
 """
@@ -37,10 +39,11 @@ from string import Template
 import numpy as np
 
 from gpcdrive import __version__
-from gpcdrive.config import Config
+from gpcdrive.control.rst import Y_MAX_DEFAULT, check_y_max, state_bound
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.design.rst import RST
 from gpcdrive.errors import ParameterError
+from gpcdrive.plant.two_mass import TwoMassParams
 
 REALS = ("double", "float")
 _IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,30}\Z")
@@ -125,47 +128,57 @@ class _Sizes:
     nW: int  # len gT~ (gT~_0 multiplies Δw(t); nW - 1 past Δw)
 
 
-def _push(arr: str, n: int, value: str) -> list[str]:
+def _push(arr: str, n: int, value: str, unroll: bool = False) -> list[str]:
     """Statements shifting history ``arr`` (length n) and storing ``value`` at [0]."""
     if n == 0:
         return []
     out = []
-    if n > 1:
+    if n > 1 and unroll:
+        out += [f"    {arr}[{i}] = {arr}[{i - 1}];" for i in range(n - 1, 0, -1)]
+    elif n > 1:
         out.append(f"    for (i = {n - 1}; i > 0; --i) {{ {arr}[i] = {arr}[i - 1]; }}")
     out.append(f"    {arr}[0] = {value};")
     return out
 
 
-def _compute_body(z: _Sizes, P: str) -> str:
+def _loop(var: str, op: str, coef: str, hist: str, lo: int, hi: int, off: int,
+          unroll: bool) -> list[str]:
+    """``var op= coef[i] * hist[i - off]`` for i in [lo, hi): a loop, or unrolled statements
+    (the same operations in the same order)."""
+    if hi <= lo:
+        return []
+    if unroll:
+        return [f"    {var} {op}= {coef}[{i}] * {hist}[{i - off}];" for i in range(lo, hi)]
+    idx = "i - 1" if off == 1 else "i"
+    return [f"    for (i = {lo}; i < {hi}; ++i) {{ {var} {op}= {coef}[i] * {hist}[{idx}]; }}"]
+
+
+def _compute_body(z: _Sizes, P: str, unroll: bool = False) -> str:
     L = [
         f"    const {P}_real_t dy = y - s->y_prev;",
         f"    const {P}_real_t dw = w - s->w_prev;",
         f"    {P}_real_t v = {P}_gT1 * (w - y);",
     ]
-    uses_i = z.nS > 1 or z.nW > 1 or z.nt > 0 or z.nG > 0
+    uses_i = (z.nS > 1 or z.nW > 1 or z.nt > 0 or z.nG > 0) and not unroll
     if uses_i:
         L.insert(0, "    int i;")
     L.append(f"    v -= {P}_St[0] * dy;")
-    if z.nS > 1:
-        L.append(f"    for (i = 1; i < {z.nS}; ++i) {{ v -= {P}_St[i] * s->dy_hist[i - 1]; }}")
+    L += _loop("v", "-", f"{P}_St", "s->dy_hist", 1, z.nS, 1, unroll)
     L.append(f"    v += {P}_gTt[0] * dw;")
-    if z.nW > 1:
-        L.append(f"    for (i = 1; i < {z.nW}; ++i) {{ v += {P}_gTt[i] * s->dw_hist[i - 1]; }}")
-    if z.nt > 0:
-        L.append(f"    for (i = 0; i < {z.nt}; ++i) {{ v -= {P}_T[i] * s->v_hist[i]; }}")
-    if z.nG > 0:
-        L.append(f"    for (i = 0; i < {z.nG}; ++i) {{ v -= {P}_Gamma[i] * s->a_hist[i]; }}")
+    L += _loop("v", "+", f"{P}_gTt", "s->dw_hist", 1, z.nW, 1, unroll)
+    L += _loop("v", "-", f"{P}_T", "s->v_hist", 0, z.nt, 0, unroll)
+    L += _loop("v", "-", f"{P}_Gamma", "s->a_hist", 0, z.nG, 0, unroll)
     return "\n".join(L)
 
 
-def _update_body(z: _Sizes, P: str) -> str:
+def _update_body(z: _Sizes, P: str, unroll: bool = False) -> str:
     L: list[str] = []
-    if max(z.nt, z.nG, z.nS - 1, z.nW - 1) > 1:
+    if max(z.nt, z.nG, z.nS - 1, z.nW - 1) > 1 and not unroll:
         L.append("    int i;")
-    L += _push("s->v_hist", z.nt, "s->v_pend")
-    L += _push("s->a_hist", z.nG, "a")
-    L += _push("s->dy_hist", z.nS - 1, "s->y_pend - s->y_prev")
-    L += _push("s->dw_hist", z.nW - 1, "s->w_pend - s->w_prev")
+    L += _push("s->v_hist", z.nt, "s->v_pend", unroll)
+    L += _push("s->a_hist", z.nG, "a", unroll)
+    L += _push("s->dy_hist", z.nS - 1, "s->y_pend - s->y_prev", unroll)
+    L += _push("s->dw_hist", z.nW - 1, "s->w_pend - s->w_prev", unroll)
     return "\n".join(L)
 
 
@@ -193,11 +206,13 @@ typedef ${real} ${P}_real_t;
 
 #define ${UP}_TS_S ${Ts}         /* sampling time (s) */
 #define ${UP}_I_MAX_A ${i_max}   /* default limit |u| <= i_max set by ${P}_init (A) */
+#define ${UP}_Y_MAX_RAD_S ${y_max}   /* plausibility bound: |y|, |w| beyond it are held (rad/s) */
 
 typedef struct {
     ${P}_real_t u_prev;               /* realised output u(t-1) (A) */
     ${P}_real_t u_lo, u_hi;           /* output limits (A) */
     ${P}_real_t y_prev, w_prev;       /* y(t-1), w(t-1) (rad/s) */
+    ${P}_real_t y_max;                /* plausibility bound on |y|, |w| (rad/s) */
     ${P}_real_t v_hist[${dv}];          /* computed increments v(t-1..) (A) */
     ${P}_real_t a_hist[${da}];          /* realised (clipped) increments a(t-1..) (A) */
     ${P}_real_t dy_hist[${dy}];         /* dy(t-1..) (rad/s) */
@@ -209,19 +224,26 @@ typedef struct {
 } ${P}_state_t;
 
 /* Bumpless start in steady state at speed y0 (rad/s) with output u0 (A); the limit is reset to
- * +-${UP}_I_MAX_A, u0 is clipped to it, the fault flag cleared. A non-finite y0 or u0 is
- * replaced by 0 and the fault flag set. */
+ * +-${UP}_I_MAX_A, u0 is clipped to it, the fault flag cleared. A non-finite y0 or u0, or
+ * |y0| > ${UP}_Y_MAX_RAD_S, is replaced by 0 and the fault flag set. */
 void ${P}_init(${P}_state_t *s, double y0, double u0);
 
+/* The same with the symmetric limit |u| <= u_max (A) instead of ${UP}_I_MAX_A (u0 clipped to
+ * it); a u_max that is not finite and > 0 is replaced by ${UP}_I_MAX_A and the fault flag set.
+ * Equals the Python RSTController(design, u_max=u_max, y0=y0, u0=u0). */
+void ${P}_reset(${P}_state_t *s, double y0, double u0, double u_max);
+
 /* One control period: measured speed y, reference w (rad/s); returns the limited i_sq* (A).
- * Non-finite y or w: state frozen, last output held (clipped to the limit), fault flag set. */
+ * Non-finite y or w, or |y| or |w| > ${UP}_Y_MAX_RAD_S: state frozen, last output held
+ * (clipped to the limit), fault flag set; the next plausible sample continues normally. */
 double ${P}_step(${P}_state_t *s, double y, double w);
 
 /* Symmetric output limit |u| <= u_max (A); u_max must be finite and > 0 (else ignored). */
 void ${P}_set_limit(${P}_state_t *s, double u_max);
 
 /* Split period for an external limiter: the requested (unlimited) output, then the output
- * actually applied. ${P}_step(s, y, w) == update(clip(compute(y, w))). */
+ * actually applied (clamped to the limit before it enters the state; non-finite: fault).
+ * ${P}_step(s, y, w) == update(clip(compute(y, w))). */
 double ${P}_compute(${P}_state_t *s, double y, double w);
 void ${P}_update(${P}_state_t *s, double u_applied);
 
@@ -263,21 +285,35 @@ static inline ${P}_real_t ${P}_clip(${P}_real_t u, ${P}_real_t lo, ${P}_real_t h
     return u;
 }
 
-void ${P}_init(${P}_state_t *s, double y0, double u0)
+/* finite and |x| <= bound (false for NaN) */
+static inline int ${P}_plausible(${P}_real_t x, ${P}_real_t bound)
+{
+    return ${P}_finite(x) && (x <= bound) && (-x <= bound);
+}
+
+void ${P}_reset(${P}_state_t *s, double y0, double u0, double u_max)
 {
     ${P}_state_t z = {0};
     ${P}_real_t y = (${P}_real_t)y0;
     ${P}_real_t u = (${P}_real_t)u0;
+    ${P}_real_t m = (${P}_real_t)u_max;
     int bad = 0;
-    if (!${P}_finite(y)) { y = 0; bad = 1; }
+    if (!${P}_plausible(y, (${P}_real_t)${UP}_Y_MAX_RAD_S)) { y = 0; bad = 1; }
     if (!${P}_finite(u)) { u = 0; bad = 1; }
+    if (!(${P}_finite(m) && m > 0)) { m = (${P}_real_t)${UP}_I_MAX_A; bad = 1; }
     *s = z;
-    s->u_lo = -(${P}_real_t)${UP}_I_MAX_A;
-    s->u_hi = (${P}_real_t)${UP}_I_MAX_A;
+    s->y_max = (${P}_real_t)${UP}_Y_MAX_RAD_S;
+    s->u_lo = -m;
+    s->u_hi = m;
     s->u_prev = ${P}_clip(u, s->u_lo, s->u_hi);
     s->y_prev = y;
     s->w_prev = y;
     s->fault = bad ? 1u : 0u;
+}
+
+void ${P}_init(${P}_state_t *s, double y0, double u0)
+{
+    ${P}_reset(s, y0, u0, ${UP}_I_MAX_A);
 }
 
 void ${P}_set_limit(${P}_state_t *s, double u_max)
@@ -291,7 +327,7 @@ void ${P}_set_limit(${P}_state_t *s, double u_max)
 
 static inline ${P}_real_t ${P}_compute_real(${P}_state_t *s, ${P}_real_t y, ${P}_real_t w)
 {
-    if (!(${P}_finite(y) && ${P}_finite(w))) {
+    if (!(${P}_plausible(y, s->y_max) && ${P}_plausible(w, s->y_max))) {
         s->pending = 2u;
         return s->u_prev;
     }
@@ -309,16 +345,18 @@ ${compute}
     }
 }
 
-static inline void ${P}_update_real(${P}_state_t *s, ${P}_real_t u)
+static inline void ${P}_update_real(${P}_state_t *s, ${P}_real_t u_applied)
 {
     const uint32_t pend = s->pending;
+    ${P}_real_t u;
     s->pending = 0u;
-    if (pend == 2u || !${P}_finite(u)) {
+    if (pend == 2u || !${P}_finite(u_applied)) {
         s->fault = 1u;
         if (s->fault_count < 0xFFFFFFFFu) { s->fault_count++; }
         return;
     }
     if (pend != 1u) { return; }
+    u = ${P}_clip(u_applied, s->u_lo, s->u_hi);
     {
 ${a_line}${update}
     }
@@ -377,13 +415,16 @@ def _sizes(dev: Mapping[str, np.ndarray | float]) -> _Sizes:
                   nS=np.asarray(dev["St"]).size, nW=np.asarray(dev["gTt"]).size)
 
 
-def generate_c(rst: RST, *, prefix: str = "gpc", real: str = "double", i_max_A: float = 8.0,
-               info: Mapping[str, str] | None = None, version: str = "") -> CCode:
-    """C99 header and source of ``rst`` in increment form with the limitation network.
+def generate_c(design: GPCDesign | RST, *, prefix: str = "gpc", real: str = "double",
+               i_max_A: float = 8.0, w_max_rad_s: float = Y_MAX_DEFAULT,
+               plant: TwoMassParams | None = None, info: Mapping[str, str] | None = None,
+               version: str = __version__, unroll: bool = False) -> CCode:
+    """C99 header and source of a designed controller in increment form with the limitation
+    network and the input plausibility bound.
 
     Parameters
     ----------
-    rst : RST
+    design : GPCDesign or RST
         The designed controller (coefficients from :meth:`RST.deviation_form`).
     prefix : str
         Identifier prefix of every public name and of the file names (``gpc`` → ``gpc.h``).
@@ -391,20 +432,46 @@ def generate_c(rst: RST, *, prefix: str = "gpc", real: str = "double", i_max_A: 
         Working precision of state and coefficients (the API takes and returns double).
     i_max_A : float
         Default symmetric output limit set by ``<prefix>_init`` (A).
+    w_max_rad_s : float
+        Plausibility bound on |y| and |w| (rad/s): samples beyond it are held like a
+        non-finite sample (must keep the worst-case state far below overflow).
+    plant : TwoMassParams, optional
+        The plant the design was made for; recorded in the comment header.
     info : mapping, optional
-        ``{name: text}`` lines recorded in the comment header (the design).
+        ``{name: text}`` lines of the comment header (default: :func:`design_info`).
     version : str
         Generator version recorded in the comment header.
+    unroll : bool
+        Straight-line code (no loops) with the same operations in the same order: the same
+        results bit for bit; used for the Cortex-M4 build.
+
+    Returns
+    -------
+    CCode
+        Header and source text.
+
+    Example
+    -------
+    >>> import gpcdrive as g
+    >>> d = g.design_gpc(g.discretize(g.TwoMassParams.kiel2010(), 1 / 3000, 1),
+    ...                  g.GPCSettings(N_p=150))
+    >>> code = generate_c(d, prefix="spd", real="float")
+    >>> sorted(code.files()), "typedef float spd_real_t;" in code.header
+    (['spd.c', 'spd.h'], True)
     """
     P = check_prefix(prefix)
     real = check_real(real)
     i_max = float(i_max_A) if not isinstance(i_max_A, bool) else math.nan
     if not (math.isfinite(i_max) and i_max > 0):
         raise ParameterError("control.i_max", i_max_A, "a finite number > 0 (A)")
+    rst = design.rst if isinstance(design, GPCDesign) else design
     dev = rst.deviation_form()
     for name in ("gT1", "gTt", "St", "T", "Gamma"):
         if not np.all(np.isfinite(np.asarray(dev[name], float))):
             raise ParameterError(f"rst.{name}", "non-finite", "finite coefficients")
+    y_max = check_y_max(w_max_rad_s, state_bound(rst, 1.0, 0.0))
+    if real == "float":
+        y_max = float(np.float32(y_max))
     z = _sizes(dev)
     arrays = [
         _array(f"{P}_St", np.asarray(dev["St"], float), real, P)
@@ -419,7 +486,9 @@ def generate_c(rst: RST, *, prefix: str = "gpc", real: str = "double", i_max_A: 
         arrays.append(_array(f"{P}_Gamma", np.asarray(dev["Gamma"], float), real, P)
                       + "   /* R = T + z^-1 Gamma */")
     UP = P.upper()
-    info_lines = dict(info or {})
+    if info is None:
+        info = design_info(design, plant, i_max, y_max)
+    info_lines = dict(info)
     info_lines.setdefault("Ts", f"{rst.Ts!r} s (fs = {1.0 / rst.Ts:.10g} Hz)")
     info_lines["R"] = "[" + ", ".join(f"{c:.17g}" for c in rst.R) + "]"
     info_lines["S"] = "[" + ", ".join(f"{c:.17g}" for c in rst.S) + "]"
@@ -428,11 +497,13 @@ def generate_c(rst: RST, *, prefix: str = "gpc", real: str = "double", i_max_A: 
     subs = dict(
         P=P, UP=UP, GUARD=f"{UP}_H_", real=real, version=version or "unknown",
         info=_comment(info_lines), Ts=repr(float(rst.Ts)), i_max=_literal(i_max, "double"),
+        y_max=_literal(y_max, "double"),
         dv=max(z.nt, 1), da=max(z.nG, 1), dy=max(z.nS - 1, 1), dw=max(z.nW - 1, 1),
         gT1=_literal(float(dev["gT1"]), real), arrays="\n".join(arrays),
         finite_fns=_FINITE[real].format(P=P), nbytes=8 if real == "double" else 4,
         a_line=f"        const {P}_real_t a = u - s->u_prev;\n" if z.nG > 0 else "",
-        compute=_indent(_compute_body(z, P), 4), update=_indent(_update_body(z, P), 4),
+        compute=_indent(_compute_body(z, P, unroll), 4),
+        update=_indent(_update_body(z, P, unroll), 4),
     )
     return CCode(prefix=P, real=real, header=_HEADER.substitute(subs),
                  source=_SOURCE.substitute(subs))
@@ -450,31 +521,50 @@ def _short(v: object, n: int = 6) -> str:
     return repr(v)
 
 
-def design_info(c: Config, design: GPCDesign) -> dict[str, str]:
-    """The comment-header lines recording a configuration's design (plant, fs, Np, …)."""
-    p = c.plant()
-    g = c["gpc"]
-    s = design.settings
-    return {
-        "plant": (f"two-mass: J_drive = {p.J_drive!r} kg m^2, J_load = {p.J_load!r} kg m^2, "
-                  f"c_T = {p.c_T!r} Nm/rad, d_T = {p.d_T!r} Nm s/rad, k_T = {p.k_T!r} Nm/A "
-                  f"(resonance {p.resonance_hz:.4g} Hz)"),
-        "model": (f"ZOH, dead time d = {design.model.d}; A = "
-                  + "[" + ", ".join(f"{a:.17g}" for a in design.model.A) + "], B = "
-                  + "[" + ", ".join(f"{b:.17g}" for b in design.model.B) + "]"),
-        "fs": f"{c['control']['fs']!r} Hz",
-        "Np, Nu": f"{s.N_p}, {s.N_u} (N1 = {design.N1}, N2 = {design.N2})",
-        "lambda": _short(g["lam"]),
-        "delta": _short(g["delta"]),
-        "scaling": g["scaling"],
-        "T filter": (f"tau = {g['tau']!r}, order {g['T_order']}" if g["T"] is None
-                     else f"explicit {_short(g['T'])}"),
-        "i_max": f"{c['control']['i_max']!r} A",
-    }
+def design_info(design: GPCDesign | RST, plant: TwoMassParams | None = None,
+                i_max_A: float | None = None,
+                w_max_rad_s: float | None = None) -> dict[str, str]:
+    """The comment-header lines recording a design (plant, model, fs, Np, weights, limits).
 
+    Parameters
+    ----------
+    design : GPCDesign or RST
+        The design (an RST records only its model and sampling).
+    plant : TwoMassParams, optional
+        The physical plant the design was made for.
+    i_max_A, w_max_rad_s : float, optional
+        Output limit (A) and plausibility bound (rad/s) to record.
 
-def generate_from_config(c: Config, *, prefix: str = "gpc", real: str = "double") -> CCode:
-    """Design the GPC of configuration ``c`` and generate its C code."""
-    d = c.design()
-    return generate_c(d.rst, prefix=prefix, real=real, i_max_A=c["control"]["i_max"],
-                      info=design_info(c, d), version=__version__)
+    Returns
+    -------
+    dict
+        ``{name: text}``, in header order.
+    """
+    rst = design.rst if isinstance(design, GPCDesign) else design
+    model = rst.model
+    out: dict[str, str] = {}
+    if plant is not None:
+        p = plant
+        out["plant"] = (f"two-mass: J_drive = {p.J_drive!r} kg m^2, J_load = {p.J_load!r} "
+                        f"kg m^2, c_T = {p.c_T!r} Nm/rad, d_T = {p.d_T!r} Nm s/rad, k_T = "
+                        f"{p.k_T!r} Nm/A (resonance {p.resonance_hz:.4g} Hz)")
+    out["model"] = (f"ZOH, dead time d = {model.d}; A = "
+                    + "[" + ", ".join(f"{a:.17g}" for a in model.A) + "], B = "
+                    + "[" + ", ".join(f"{b:.17g}" for b in model.B) + "]")
+    out["fs"] = f"{1.0 / model.Ts!r} Hz"
+    if isinstance(design, GPCDesign):
+        s = design.settings
+        sc = s.scaling
+        out["Np, Nu"] = f"{s.N_p}, {s.N_u} (N1 = {design.N1}, N2 = {design.N2})"
+        out["lambda"] = _short(s.lam)
+        out["delta"] = _short(s.delta)
+        out["scaling"] = ("si" if (sc.y_base, sc.u_base) == (1.0, 1.0)
+                          else f"pu (speed base {sc.y_base!r} rad/s, current base "
+                               f"{sc.u_base!r} A)")
+        out["T filter"] = (f"tau = {s.tau!r}, order {s.T_order}" if s.T is None
+                           else f"explicit {_short(s.T)}")
+    if i_max_A is not None:
+        out["i_max"] = f"{float(i_max_A)!r} A"
+    if w_max_rad_s is not None:
+        out["w_max"] = f"{float(w_max_rad_s)!r} rad/s (plausibility bound on |y|, |w|)"
+    return out

@@ -30,7 +30,7 @@ import numpy as np
 from gpcdrive import poly
 from gpcdrive.codegen.c import CCode
 from gpcdrive.control import kernels as k
-from gpcdrive.control.rst import RSTController
+from gpcdrive.control.rst import Y_MAX_DEFAULT, RSTController
 from gpcdrive.design.rst import RST
 from gpcdrive.plant.discrete import DiscreteModel
 
@@ -164,17 +164,17 @@ def random_session(seed: int, n: int, i_max: float, y0: float = 40.0) -> list[tu
     return cmds
 
 
-def python_reference(rst: RST, i_max: float,
-                     cmds: list[tuple]) -> tuple[list[str], list[list[float]]]:
-    """Run ``cmds`` through the Python :class:`RSTController`; returns the harness commands
-    and the expected output lines."""
-    ctl = RSTController(rst, u_max=i_max)
+def python_reference(rst: RST, i_max: float, cmds: list[tuple],
+                     y_max: float = Y_MAX_DEFAULT) -> tuple[list[str], list[list[float]]]:
+    """Run ``cmds`` through the Python :class:`RSTController` (plausibility bound ``y_max``);
+    returns the harness commands and the expected output lines."""
+    ctl = RSTController(rst, u_max=i_max, y_max=y_max)
     lines: list[str] = []
     expect: list[list[float]] = []
     last_req = 0.0
     for c in cmds:
         if c[0] == "i":
-            ctl = RSTController(rst, u_max=i_max, y0=c[1], u0=c[2])
+            ctl = RSTController(rst, u_max=i_max, y0=c[1], u0=c[2], y_max=y_max)
             lines.append(f"i {f17(c[1])} {f17(c[2])}")
         elif c[0] == "l":
             ctl.set_limit(c[1])
@@ -205,7 +205,6 @@ def plant_commands(model: DiscreteModel, y0: float, w: np.ndarray, noise: np.nda
                                                                          strict=True)]
 
 
-
 def _plant_output(A: list[float], num: list[float], yh: list[float], uh: list[float]) -> float:
     """y(t) of the harness's plant ``A y = num u`` from the histories (newest first), with
     the same operations in the same order as the C harness (so the results agree bitwise)."""
@@ -216,12 +215,14 @@ def _plant_output(A: list[float], num: list[float], yh: list[float], uh: list[fl
         y -= A[i] * yh[i - 1]
     return y
 
+
 def python_closed_loop(rst: RST, i_max: float, model: DiscreteModel, y0: float,
-                       w: np.ndarray, noise: np.ndarray, dist: np.ndarray) -> np.ndarray:
+                       w: np.ndarray, noise: np.ndarray, dist: np.ndarray,
+                       y_max: float = Y_MAX_DEFAULT) -> np.ndarray:
     """The harness's closed loop in Python (same operation order), with RSTController."""
     A, num = [float(a) for a in model.A], [float(b) for b in model.num]
     yh, uh = [y0] * 64, [0.0] * 64
-    ctl = RSTController(rst, u_max=i_max, y0=y0, u0=0.0)
+    ctl = RSTController(rst, u_max=i_max, y0=y0, u0=0.0, y_max=y_max)
     out = np.empty((w.size, 2))
     for t in range(w.size):
         y = _plant_output(A, num, yh, uh)
@@ -295,12 +296,13 @@ def float_error_bound(rst: RST, i_max: float, model: DiscreteModel, y0: float, w
 
 def float32_closed_loop(rst: RST, i_max: float, model: DiscreteModel, y0: float,
                         w: np.ndarray, noise: np.ndarray, dist: np.ndarray,
-                        form: str = "increment") -> np.ndarray:
+                        form: str = "increment", y_max: float = Y_MAX_DEFAULT) -> np.ndarray:
     """Outputs u of the harness's closed loop with a float32 controller emulated in numpy
-    scalars (plant in double); finite inputs only.
+    scalars (plant in double).
 
     ``increment``: the generated form (same operations in the same order as gpc.c, so it
-    must agree with the compiled float code bit for bit), with the limitation network.
+    must agree with the compiled float code bit for bit), with the limitation network and
+    the plausibility bound ``y_max`` (a sample that is not finite or beyond it is held).
     ``direct``: the textbook RST recursion R Δu = g T w - S y with the raw S coefficients
     (they cancel: S(1) = g T(1) ≈ 6e-4 while |S_i| ≈ 120), no limit: for comparison only.
     """
@@ -320,9 +322,17 @@ def float32_closed_loop(rst: RST, i_max: float, model: DiscreteModel, y0: float,
         duh, yhc, whc = [F32(0)] * len(R), [F32(y0)] * len(S), [F32(y0)] * len(gT)
     up = F32(0)
     hi, lo = F32(i_max), -F32(i_max)
+    ymax = F32(y_max)
     for t in range(w.size):
         y = _plant_output(A, num, yh, uh)
-        ym, wt = F32(y + float(noise[t])), F32(w[t])
+        with np.errstate(over="ignore", invalid="ignore"):
+            ym, wt = F32(y + float(noise[t])), F32(w[t])
+        if form == "increment" and not (abs(ym) <= ymax and abs(wt) <= ymax):
+            u = hi if up > hi else (lo if up < lo else up)  # held: state frozen
+            yh = [y] + yh[:-1]
+            uh = [float(u) + float(dist[t])] + uh[:-1]
+            out[t] = float(u)
+            continue
         if form == "increment":
             dy, dw = ym - yp, wt - wp
             v = gT1 * (wt - ym)

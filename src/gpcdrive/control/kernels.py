@@ -9,8 +9,14 @@ and ``update`` (the realised, possibly limited, output). ``step`` does both with
 a-posteriori limitation network of eq. (11): the output is clipped to [u_lo, u_hi] and the
 *clipped* increment enters the controller's Δu history.
 
-A non-finite measurement or reference freezes the state and holds the last output; the fault
-flag is set (sticky until reset) and the fault counter incremented.
+A non-finite measurement or reference, or one beyond the plausibility bound ``y_max``
+(|y| > y_max or |w| > y_max, rad/s), freezes the state and holds the last output; the fault
+flag is set (sticky until reset) and the fault counter incremented. The realised output passed
+to ``update`` is clamped to [u_lo, u_hi] before it enters the state. With bounded inputs and a
+bounded realised output every state entry is bounded (see :func:`gpcdrive.control.rst.
+state_bound`), so the state update cannot overflow and no glitch can lock the controller up:
+after any glitch it is back on its normal recursion, and the effect of a plausible (in-bound)
+glitch decays with the roots of T (docs/codegen.md, "Glitches and recovery").
 """
 
 from __future__ import annotations
@@ -32,18 +38,24 @@ Y_PEND = 7
 W_PEND = 8
 HEADER = 9
 
+# Default plausibility bound on |y| and |w| (rad/s) where no drive data is at hand
+# (≈ 95,000 rpm: above any drive this controller is meant for, far below overflow).
+Y_MAX_DEFAULT = 1.0e4
+
 # ---- RST ---------------------------------------------------------------------------------
-# coefficient array: [nt, nG, nS, nTt, gT1, T_1..T_nt, Gamma_0.., St_0.., gTt_0..]
+# coefficient array: [nt, nG, nS, nTt, gT1, y_max, T_1..T_nt, Gamma_0.., St_0.., gTt_0..]
 # state array: header, y_prev, w_prev, v_hist[nt], a_hist[nG], dy_hist[nS], dw_hist[nTt]
 RST_Y_PREV = HEADER
 RST_W_PREV = HEADER + 1
 RST_HIST = HEADER + 2
 
 
-def rst_pack(gT1: float, T: np.ndarray, Gamma: np.ndarray, St: np.ndarray, gTt: np.ndarray):
-    """Coefficient array of the RST kernel (see module docstring)."""
+def rst_pack(gT1: float, T: np.ndarray, Gamma: np.ndarray, St: np.ndarray, gTt: np.ndarray,
+             y_max: float = Y_MAX_DEFAULT):
+    """Coefficient array of the RST kernel (see module docstring); ``y_max`` is the
+    plausibility bound on |y| and |w| (rad/s)."""
     nt = T.size - 1
-    head = np.array([nt, Gamma.size, St.size, gTt.size, gT1], dtype=np.float64)
+    head = np.array([nt, Gamma.size, St.size, gTt.size, gT1, y_max], dtype=np.float64)
     return np.concatenate([head, T[1:], Gamma, St, gTt]).astype(np.float64)
 
 
@@ -66,7 +78,9 @@ def rst_init(coef, state, y0, u0, u_lo, u_hi):
 @njit(cache=True)
 def rst_compute(coef, state, y, w):
     """Requested output u(t) = u(t-1) + v(t) (not limited)."""
-    if not (math.isfinite(y) and math.isfinite(w)):
+    y_max = coef[5]
+    # written so that NaN fails the test too
+    if not (abs(y) <= y_max and abs(w) <= y_max):
         state[PENDING] = 2.0
         return state[U_PREV]
     nt = int(coef[0])
@@ -74,7 +88,7 @@ def rst_compute(coef, state, y, w):
     nS = int(coef[2])
     nTt = int(coef[3])
     gT1 = coef[4]
-    ct = 5
+    ct = 6
     cg = ct + nt
     cs = cg + nG
     cw = cs + nS
@@ -132,6 +146,7 @@ def rst_update(coef, state, u_real):
     """Record the realised output u_real of the pending period (limitation network)."""
     if not _hold_or_check(state, u_real):
         return
+    u_real = clip(u_real, state[U_LO], state[U_HI])
     nt = int(coef[0])
     nG = int(coef[1])
     nS = int(coef[2])
@@ -170,18 +185,21 @@ def rst_step(coef, state, y, w):
 
 
 # ---- the paper's literal time-domain law (free response evaluated every period) ------------
-# state: header, yf_pend, yf_hist[Ly], af_hist[La]
+# state: header, yf_pend, y_max, yf_hist[Ly], af_hist[La]
 TD_YF_PEND = HEADER
-TD_HIST = HEADER + 1
+TD_Y_MAX = HEADER + 1
+TD_HIST = HEADER + 2
 
 
 @njit(cache=True)
-def td_init(T, F, Gm, state, y0, u0, u_lo, u_hi):
-    """Steady state at speed y0 with output u0: y_f = y0 / T(1), Δu_f = 0."""
+def td_init(T, F, Gm, state, y0, u0, u_lo, u_hi, y_max=Y_MAX_DEFAULT):
+    """Steady state at speed y0 with output u0: y_f = y0 / T(1), Δu_f = 0; ``y_max`` the
+    plausibility bound on |y| and |w| (rad/s)."""
     state[:] = 0.0
     state[U_PREV] = u0
     state[U_LO] = u_lo
     state[U_HI] = u_hi
+    state[TD_Y_MAX] = y_max
     T1 = 0.0
     for i in range(T.size):
         T1 += T[i]
@@ -193,7 +211,8 @@ def td_init(T, F, Gm, state, y0, u0, u_lo, u_hi):
 @njit(cache=True)
 def td_compute(K, F, Gm, T, state, y, w):
     """Requested output of the literal law u(t) = u(t-1) + Kᵀ(w - f), f = F y_f + Γ Δu_f."""
-    if not (math.isfinite(y) and math.isfinite(w)):
+    y_max = state[TD_Y_MAX]
+    if not (abs(y) <= y_max and abs(w) <= y_max):
         state[PENDING] = 2.0
         return state[U_PREV]
     nt = T.size - 1
@@ -227,6 +246,7 @@ def td_update(F, Gm, T, state, u_real):
     """Record the realised output: its increment, T-filtered, enters Δu_f (eq. 11)."""
     if not _hold_or_check(state, u_real):
         return
+    u_real = clip(u_real, state[U_LO], state[U_HI])
     nt = T.size - 1
     nF = F.shape[1]
     nG = Gm.shape[1]

@@ -13,6 +13,12 @@ Usage::
 
     u_req = ctl.compute(y_measured, w)     # or: apply your own limit …
     ctl.update(u_applied)                  # … and feed back what was realised
+
+Glitches: a measurement or reference that is not finite or beyond the plausibility bound
+``y_max`` (|y| > y_max, rad/s) is not used: the state is held and the output kept (fault flag
+and counter). The realised output is clamped to the limits before it enters the state. So the
+state stays within :func:`state_bound`, cannot overflow, and the controller is back on its
+normal recursion in the first period with a plausible sample (docs/codegen.md).
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import math
 
 import numpy as np
 
+from gpcdrive import poly
 from gpcdrive.control import kernels as k
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.design.rst import RST
@@ -40,21 +47,132 @@ def _check_limits(u_max: float, u_min: float | None) -> tuple[float, float]:
     return lo, hi
 
 
+Y_MAX_DEFAULT = k.Y_MAX_DEFAULT
+# largest admissible worst-case state magnitude: far below overflow in float (3.4e38) too
+_STATE_LIMIT = 1e30
+
+
+def inverse_T_l1(T: np.ndarray) -> float:
+    """``||1/T||₁``, the l1 norm of the impulse response of 1/T(z^-1) (T monic, stable).
+
+    Parameters
+    ----------
+    T : ndarray
+        Monic polynomial in z^-1 with its roots inside the unit circle.
+
+    Returns
+    -------
+    float
+        Σ |h_i| of the impulse response h of 1/T (truncated where ρ^n < e^-60).
+
+    Example
+    -------
+    >>> round(inverse_T_l1(np.array([1.0, -0.5])), 12)   # Σ 0.5^i
+    2.0
+    """
+    T = np.asarray(T, float)
+    if T.size == 1:
+        return 1.0 / abs(T[0])
+    rho = float(np.max(np.abs(np.roots(T))))
+    if not rho < 1.0:
+        raise ParameterError("T", list(T), "a stable T polynomial (roots inside |z| < 1)")
+    n = int(min(2_000_000, 60.0 / max(-math.log(rho), 1e-12) + 10 * T.size))
+    h = poly.series([1.0], T, n)
+    return float(np.sum(np.abs(h)))
+
+
+def state_bound(rst: RST, y_max: float, u_abs_max: float) -> float:
+    """Worst-case |v| of the RST increment recursion for |y|, |w| <= y_max (rad/s) and
+    realised outputs |u| <= u_abs_max (A); every other state entry is smaller (A or rad/s).
+
+    From ``T v = gT1 (w - y) - S̃ Δy + gT̃ Δw - z^-1 Γ̄ a`` with |w - y|, |Δy|, |Δw| <= 2 y_max
+    and |a| <= 2 u_abs_max: ``|v| <= ||1/T||₁ (2 y_max (|gT1| + Σ|S̃| + Σ|gT̃|) + 2 u_abs_max
+    Σ|Γ̄|)``.
+
+    Parameters
+    ----------
+    rst : RST
+        The controller.
+    y_max : float
+        Plausibility bound on |y| and |w| (rad/s).
+    u_abs_max : float
+        Bound on |u| (A).
+
+    Returns
+    -------
+    float
+        The bound on |v| (A).
+
+    Example
+    -------
+    >>> import gpcdrive as g
+    >>> d = g.design_gpc(g.discretize(g.TwoMassParams.kiel2010(), 1 / 3000, 1),
+    ...                  g.GPCSettings(N_p=150))
+    >>> state_bound(d.rst, 1e4, 8.0) < 1e12
+    True
+    """
+    dev = rst.deviation_form()
+    s_in = (abs(float(dev["gT1"])) + float(np.sum(np.abs(dev["St"])))
+            + float(np.sum(np.abs(dev["gTt"]))))
+    s_a = float(np.sum(np.abs(dev["Gamma"])))
+    return inverse_T_l1(np.asarray(dev["T"], float)) * (2.0 * y_max * s_in
+                                                        + 2.0 * u_abs_max * s_a)
+
+
+def check_y_max(y_max: object, per_rad_s: float) -> float:
+    """A plausibility bound y_max (rad/s): finite, > 0, and small enough that the worst-case
+    state (``per_rad_s`` A per rad/s of bound) stays below 1e30 (no overflow, in float too).
+
+    Parameters
+    ----------
+    y_max : float
+        The bound to check (rad/s).
+    per_rad_s : float
+        Worst-case state magnitude per rad/s of bound (e.g. ``state_bound(rst, 1.0, 0.0)``).
+
+    Returns
+    -------
+    float
+        ``y_max`` as a float.
+    """
+    try:
+        b = float(y_max)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        b = math.nan
+    top = _STATE_LIMIT / per_rad_s if per_rad_s > 0 else math.inf
+    if isinstance(y_max, bool) or not (math.isfinite(b) and 0 < b <= top):
+        raise ParameterError("control.w_max_rad_s", y_max,
+                             f"a number in (0, {top:.3g}] rad/s (plausibility bound on the "
+                             "measured speed and the reference)")
+    return b
+
+
 class _Runtime:
     """Shared Python interface of the two runtime forms."""
 
     _state: np.ndarray
+    y_max: float
 
     def __init__(self, u_max: float, u_min: float | None, y0: float, u0: float) -> None:
         self._limits = _check_limits(u_max, u_min)
         self.reset(y0, u0)
 
     def reset(self, y0: float = 0.0, u0: float = 0.0) -> None:
-        """Bumpless (re)start in steady state at speed y0 with output u0; clears the fault."""
+        """Bumpless (re)start in steady state at speed y0 with output u0; clears the fault.
+
+        y0 must be finite with |y0| <= ``y_max``; u0 finite (it is clipped to the limits).
+        """
         lo, hi = self._limits
-        if not (math.isfinite(y0) and math.isfinite(u0)):
-            raise ParameterError("y0, u0", (y0, u0), "finite numbers")
-        self._init(float(y0), min(max(float(u0), lo), hi), lo, hi)
+        try:
+            y0f, u0f = float(y0), float(u0)
+        except (TypeError, ValueError):
+            raise ParameterError("y0, u0", (y0, u0), "finite numbers") from None
+        if not abs(y0f) <= self.y_max:
+            raise ParameterError("y0", y0, f"a finite speed with |y0| <= y_max = {self.y_max:g}"
+                                 " rad/s (the plausibility bound)")
+        if not math.isfinite(u0f):
+            raise ParameterError("u0", u0, "a finite number (A)")
+        self._init(y0f, min(max(u0f, lo), hi), lo, hi)
 
     def set_limit(self, u_max: float, u_min: float | None = None) -> None:
         """Change the output limit to [u_min, u_max] (default symmetric ±u_max)."""
@@ -111,14 +229,31 @@ class RSTController(_Runtime):
         Lower limit (default ``-u_max``).
     y0, u0 : float
         Initial steady state: speed (rad/s) and output (A).
+    y_max : float
+        Plausibility bound on |y| and |w| (rad/s); samples beyond it (or not finite) are held
+        like a fault. Default :data:`Y_MAX_DEFAULT` (1e4 rad/s); ``Config`` users get
+        ``control.w_max_rad_s`` (default 4 × ``plant.speed_rated_rad_s``).
+
+    Example
+    -------
+    >>> import gpcdrive as g
+    >>> d = g.design_gpc(g.discretize(g.TwoMassParams.kiel2010(), 1 / 3000, 1),
+    ...                  g.GPCSettings(N_p=150))
+    >>> c = RSTController(d, u_max=8.0, y0=40.0)
+    >>> c.step(1e300, 40.0) == 0.0 and c.fault     # implausible sample: held, flagged
+    True
+    >>> c.step(40.0, 40.0)                          # and back on the normal recursion
+    0.0
     """
 
     def __init__(self, design: GPCDesign | RST, u_max: float = 8.0, u_min: float | None = None,
-                 y0: float = 0.0, u0: float = 0.0) -> None:
+                 y0: float = 0.0, u0: float = 0.0, y_max: float = Y_MAX_DEFAULT) -> None:
         rst = design.rst if isinstance(design, GPCDesign) else design
         self.rst = rst
+        self.y_max = check_y_max(y_max, state_bound(rst, 1.0, 0.0))
         dev = rst.deviation_form()
-        self.coef = k.rst_pack(dev["gT1"], dev["T"], dev["Gamma"], dev["St"], dev["gTt"])
+        self.coef = k.rst_pack(dev["gT1"], dev["T"], dev["Gamma"], dev["St"], dev["gTt"],
+                               self.y_max)
         self._state = np.zeros(k.rst_state_size(self.coef))
         super().__init__(u_max, u_min, y0, u0)
 
@@ -145,16 +280,21 @@ class TimeDomainGPC(_Runtime):
     """
 
     def __init__(self, design: GPCDesign, u_max: float = 8.0, u_min: float | None = None,
-                 y0: float = 0.0, u0: float = 0.0) -> None:
+                 y0: float = 0.0, u0: float = 0.0, y_max: float = Y_MAX_DEFAULT) -> None:
         self.design = design
         self.F, self.Gm = design.free_response_matrices()
         self.K = np.ascontiguousarray(design.K)
         self.T = np.ascontiguousarray(design.T)
+        # |y_f| <= ||1/T||₁ y_max, |f_j| <= Σ_k |F_jk| max|y_f| + (Δu_f terms, bounded by u),
+        # |v| <= Σ|K_j| (y_max + |f_j|)
+        L = inverse_T_l1(self.T)
+        per_rad_s = float(np.abs(self.K) @ (1.0 + L * np.sum(np.abs(self.F), axis=1)))
+        self.y_max = check_y_max(y_max, per_rad_s)
         self._state = np.zeros(k.td_state_size(self.F, self.Gm, self.T))
         super().__init__(u_max, u_min, y0, u0)
 
     def _init(self, y0: float, u0: float, lo: float, hi: float) -> None:
-        k.td_init(self.T, self.F, self.Gm, self._state, y0, u0, lo, hi)
+        k.td_init(self.T, self.F, self.Gm, self._state, y0, u0, lo, hi, self.y_max)
 
     def compute(self, y: float, w: float) -> float:
         """Requested output, not limited."""

@@ -31,12 +31,12 @@ from gpcdrive.analysis.robustness import (
 from gpcdrive.analysis.sensitivity import SensitivityResult, sensitivities
 from gpcdrive.cli.common import (
     EXIT_FAILED,
-    atomic_write,
     config_options,
     echo_json,
     handle_errors,
     load_config,
     output_options,
+    output_set,
     prepare_out_dir,
 )
 from gpcdrive.config import Config
@@ -180,11 +180,8 @@ def write_outputs(out: Path, c: Config, d: GPCDesign, sens: SensitivityResult,
             runs = tuning_responses(c, t.param, t.values)
             files[f"tuning_{t.param}_responses.png"] = ap.figure_png(ap.plot_step_responses(
                 {f"{t.param} = {v:g}": r for v, r in runs.items()}))
-    paths = []
-    for name, data_ in files.items():
-        atomic_write(out / name, data_)
-        paths.append(out / name)
-    return paths
+    with output_set(out, files) as w:  # the whole set replaced, or none of it
+        return [w.write(name, data_) for name, data_ in files.items()]
 
 
 def _text(s: dict[str, Any]) -> str:

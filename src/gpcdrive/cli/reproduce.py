@@ -1,16 +1,14 @@
 """``gpcdrive reproduce --out DIR``: the paper's figures, tables and claims in one command.
 
-All numbers are computed first; the files are then written into a temporary directory beside
-DIR and moved into DIR only when everything succeeded (``report.html`` last), so a failed run
-leaves no partial report.
+All numbers are computed first; the files are then written into a staging folder inside DIR
+and moved into DIR only when everything succeeded (one output set, see
+:func:`gpcdrive.fileio.output_set`), so a failed or killed run leaves no partial report and
+no temporary folder (a killed run's is removed by the next command on DIR).
 """
 
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import click
@@ -22,26 +20,20 @@ from gpcdrive.cli.common import (
     handle_errors,
     jsonable,
     load_config,
+    output_set,
     prepare_out_dir,
 )
 from gpcdrive.report.reproduce import STAGES, Reproduction, reproduce
 
 
 def write_reproduction(rep: Reproduction, out: Path) -> list[Path]:
-    """Write PNGs, summary.json and report.html into ``out`` via a temporary directory."""
-    tmp = Path(tempfile.mkdtemp(prefix=".gpcdrive-reproduce-", dir=out))
-    try:
-        for name, png in rep.pngs.items():
-            (tmp / name).write_bytes(png)
-        (tmp / "summary.json").write_text(json.dumps(jsonable(rep.summary), indent=2,
-                                                     allow_nan=False) + "\n")
-        (tmp / "report.html").write_text(rep.html, encoding="utf-8")
-        names = [*rep.pngs, "summary.json", "report.html"]
-        for name in names:  # report.html last: it is the sign of a complete run
-            os.replace(tmp / name, out / name)
-        return [out / n for n in names]
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    """Write PNGs, summary.json and report.html into ``out`` as one output set: all of them
+    replace the previous run's files or none do (:func:`gpcdrive.fileio.output_set`)."""
+    files: dict[str, bytes | str] = dict(rep.pngs)
+    files["summary.json"] = json.dumps(jsonable(rep.summary), indent=2, allow_nan=False) + "\n"
+    files["report.html"] = rep.html
+    with output_set(out, files) as w:
+        return [w.write(name, data) for name, data in files.items()]
 
 
 @click.command("reproduce",

@@ -19,13 +19,13 @@ import click
 from gpcdrive import __version__
 from gpcdrive.cli.common import (
     EXIT_FAILED,
-    atomic_write,
     config_options,
     echo_json,
     handle_errors,
     jsonable,
     load_config,
     output_options,
+    output_set,
     prepare_out_dir,
 )
 from gpcdrive.errors import ConfigError
@@ -138,5 +138,6 @@ def _write_outputs(out: Any, s: dict[str, Any], problem: TuneProblem, c: Any) ->
         "tune.json": json.dumps(jsonable(s), indent=1, allow_nan=False),
         "tuned.toml": tuned_config(c, problem, cand).to_toml(),
     }
-    for name, data in files.items():
-        atomic_write(out / name, data)
+    with output_set(out, files) as w:  # the whole set replaced, or none of it
+        for name, data in files.items():
+            w.write(name, data)

@@ -19,7 +19,8 @@ from gpcdrive.cli.common import (
     output_set,
     prepare_out_dir,
 )
-from gpcdrive.codegen.c import check_prefix, check_real, design_info, generate_c
+from gpcdrive.codegen.c import check_prefix, check_real, generate_c
+from gpcdrive.codegen.from_config import codegen_args, w_max_rad_s  # noqa: F401 (re-exported)
 from gpcdrive.config import Config
 from gpcdrive.errors import GpcdriveError, ParameterError
 
@@ -27,24 +28,6 @@ TARGETS = ("c", "fmu", "cortex-m4")
 # Cortex-M4 replay: steps of the recorded closed loop, and steps traced for the count
 M4_STEPS = 3000
 M4_COUNT_STEPS = 40
-
-
-def w_max_rad_s(c: Config) -> float:
-    """``control.w_max_rad_s``, default 4 × ``plant.speed_rated_rad_s`` (rad/s)."""
-    v = c["control"].get("w_max_rad_s")
-    return float(v) if v is not None else 4.0 * float(c["plant"]["speed_rated_rad_s"])
-
-
-def codegen_args(c: Config) -> dict[str, Any]:
-    """The object arguments of the code generators for configuration ``c``: ``design``,
-    ``plant``, ``i_max_A``, ``w_max_rad_s`` and the comment-header ``info``."""
-    d, plant, i_max, w_max = c.design(), c.plant(), float(c["control"]["i_max"]), w_max_rad_s(c)
-    info = design_info(d, plant, i_max, w_max)
-    g = c["gpc"]
-    info["scaling"] = g["scaling"]
-    if g["T"] is None:
-        info["T filter"] = f"tau = {g['tau']!r}, order {g['T_order']}"
-    return {"design": d, "plant": plant, "i_max_A": i_max, "w_max_rad_s": w_max, "info": info}
 
 
 @click.command(short_help="Generate the controller: C99, an FMI 2.0 FMU, or Cortex-M4F.")

@@ -43,10 +43,16 @@ def bench(config_path: str | None, preset: str | None, overrides: tuple[str, ...
     """Time the GPC design and one control step of the RST form and the literal law vs Np."""
     c = load_config(config_path, preset, overrides)
     nps = _parse_np(np_text)
-    rows = []
-    for Np in tqdm(nps, desc="bench", disable=quiet, leave=False):
+    # every horizon validated and designed once before the progress bar starts: bad input
+    # gives one error line, never a bar followed by an error
+    prepared = []
+    for Np in nps:
         cn = c.with_overrides({"gpc.Np": Np})
         model, settings = cn.model(), cn.gpc_settings()
+        design_gpc(model, settings, warn_unstable=False)
+        prepared.append((Np, cn, model, settings))
+    rows = []
+    for Np, cn, model, settings in tqdm(prepared, desc="bench", disable=quiet, leave=False):
         best = float("inf")
         for _ in range(20):  # the design alone (discretisation is done once per plant)
             t0 = time.perf_counter()

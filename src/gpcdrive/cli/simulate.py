@@ -88,9 +88,13 @@ def simulate(config_path: str | None, preset: str | None, overrides: tuple[str, 
              require_stable: bool) -> None:
     """Simulate the closed loop of a configuration and print its step metrics (or --json).
 
-    Keys besides the core ones: plant.backlash_deg, sim.t_end, sim.w0, sim.steps,
-    sim.substeps, sim.controller ("gpc"/"pi"), sim.current_loop ("deadtime"/"first_order"),
-    sim.noise_std_rad_s, sim.encoder_lines, sim.load_steps, sim.J_load_ratio, [pi].
+    Keys of the run (--set KEY=VALUE; all of them: `gpcdrive config show`):
+    sim.drive ("two_mass" or "foc": the full induction machine + R-FOC drive),
+    sim.controller ("gpc" or "pi"), plant.backlash_deg, sim.t_end, sim.w0, sim.steps,
+    sim.substeps, sim.current_loop ("deadtime"/"first_order"), sim.noise_std_rad_s,
+    sim.encoder_lines, sim.load_steps, sim.J_load_ratio, [pi].
+
+    Example: gpcdrive simulate --set sim.drive=foc --set sim.controller=pi --out out/run
     """
     c = load_config(config_path, preset, overrides)
     out = prepare_out_dir(out_dir)

@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba.core.errors import TypingError
 
 from gpcdrive import poly
 from gpcdrive.control import kernels as k
@@ -147,6 +148,13 @@ def check_y_max(y_max: object, per_rad_s: float) -> float:
     return b
 
 
+def _not_numbers(field: str, value: object) -> ParameterError:
+    """The one-line error for a runtime call with non-numeric arguments (instead of numba's
+    multi-line TypingError); raised only after the kernel refused them (no cost per step)."""
+    return ParameterError(field, value, "real numbers (float or int; rad/s for y and w, A for "
+                                        "u_realised)")
+
+
 class _Runtime:
     """Shared Python interface of the two runtime forms."""
 
@@ -262,15 +270,24 @@ class RSTController(_Runtime):
 
     def compute(self, y: float, w: float) -> float:
         """Requested output for measurement y (rad/s) and reference w (rad/s), not limited."""
-        return k.rst_compute(self.coef, self._state, y, w)
+        try:
+            return k.rst_compute(self.coef, self._state, y, w)
+        except TypingError:
+            raise _not_numbers("y, w", (y, w)) from None
 
     def update(self, u_realised: float) -> None:
         """Record the output actually applied in this period."""
-        k.rst_update(self.coef, self._state, u_realised)
+        try:
+            k.rst_update(self.coef, self._state, u_realised)
+        except TypingError:
+            raise _not_numbers("u_realised", u_realised) from None
 
     def step(self, y: float, w: float) -> float:
         """compute → limit → update; returns the limited output (A)."""
-        return k.rst_step(self.coef, self._state, y, w)
+        try:
+            return k.rst_step(self.coef, self._state, y, w)
+        except TypingError:
+            raise _not_numbers("y, w", (y, w)) from None
 
 
 class TimeDomainGPC(_Runtime):
@@ -298,12 +315,21 @@ class TimeDomainGPC(_Runtime):
 
     def compute(self, y: float, w: float) -> float:
         """Requested output, not limited."""
-        return k.td_compute(self.K, self.F, self.Gm, self.T, self._state, y, w)
+        try:
+            return k.td_compute(self.K, self.F, self.Gm, self.T, self._state, y, w)
+        except TypingError:
+            raise _not_numbers("y, w", (y, w)) from None
 
     def update(self, u_realised: float) -> None:
         """Record the output actually applied in this period."""
-        k.td_update(self.F, self.Gm, self.T, self._state, u_realised)
+        try:
+            k.td_update(self.F, self.Gm, self.T, self._state, u_realised)
+        except TypingError:
+            raise _not_numbers("u_realised", u_realised) from None
 
     def step(self, y: float, w: float) -> float:
         """compute → limit → update; returns the limited output (A)."""
-        return k.td_step(self.K, self.F, self.Gm, self.T, self._state, y, w)
+        try:
+            return k.td_step(self.K, self.F, self.Gm, self.T, self._state, y, w)
+        except TypingError:
+            raise _not_numbers("y, w", (y, w)) from None

@@ -106,6 +106,8 @@ def swept_config(config: Config, param: str, value: float) -> Config:
     if param not in SWEEP_KEYS:
         raise ParameterError("param", param, "one of " + ", ".join(SWEEP_KEYS))
     key = SWEEP_KEYS[param]
+    if param in ("Np", "Nu", "n") and not float(value).is_integer():  # never truncate
+        raise ParameterError(key, value, f"an integer (the {param} sweep takes whole numbers)")
     v: Any = int(value) if param in ("Np", "Nu", "n") else float(value)
     changes: dict[str, Any] = {key: v}
     if param in ("tau", "n"):

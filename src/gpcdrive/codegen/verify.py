@@ -233,6 +233,35 @@ def python_closed_loop(rst: RST, i_max: float, model: DiscreteModel, y0: float,
     return out
 
 
+def recovery_steps(rst: RST, i_max: float, tol: float, margin: float = 1e3) -> int:
+    """Stated recovery bound after a glitch: periods until the closed loop on the design model
+    is back within ``tol`` (A) of the glitch-free run.
+
+    ``ceil(ln(2 i_max margin / tol) / -ln ρ)`` with ρ the largest closed-loop pole magnitude:
+    the deviation of the output is at most 2 i_max when the loop leaves saturation and then
+    decays like ρ^t; ``margin`` (default 10³) covers the transient growth of a non-normal loop
+    and the saturated phase of a plausible glitch (measured: docs/codegen.md).
+
+    Parameters
+    ----------
+    rst : RST
+        The controller (its nominal closed loop must be stable).
+    i_max, tol : float
+        Output limit and tolerance (A).
+    margin : float
+        Factor on the initial deviation.
+
+    Returns
+    -------
+    int
+        The number of periods.
+    """
+    rho = rst.max_pole_magnitude()
+    if not rho < 1.0:
+        raise ValueError(f"the nominal closed loop is not stable (max |z| = {rho})")
+    return int(math.ceil(math.log(2.0 * i_max * margin / tol) / -math.log(rho)))
+
+
 U32 = 2.0**-24  # unit roundoff of IEEE-754 binary32
 F32 = np.float32
 

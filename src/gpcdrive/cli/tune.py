@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import os
 import sys
 from datetime import UTC, datetime
@@ -30,9 +31,10 @@ from gpcdrive.cli.common import (
 )
 from gpcdrive.errors import ConfigError
 from gpcdrive.report import tune_report as tr
-from gpcdrive.tune.evaluate import TuneProblem, comparison_runs
+from gpcdrive.tune.duel import comparison_runs, duel_sensitivities
+from gpcdrive.tune.duel import tune as run_tune
+from gpcdrive.tune.evaluate import TuneProblem, design_candidate
 from gpcdrive.tune.search import PARETO_KEYS
-from gpcdrive.tune.search import tune as run_tune
 from gpcdrive.tune.spec import PAPER_OPERATING_POINT, PARAMETERS
 
 
@@ -45,29 +47,52 @@ def _candidates_csv(pareto_search: list[dict[str, Any]]) -> str:
     return buf.getvalue()
 
 
-def _text(s: dict[str, Any]) -> str:
-    st = s["settings"]
-    lines = [
-        f"tune       {s['candidates_evaluated']} candidates ({s['candidates_coarse']} coarse), "
-        f"{s['candidates_feasible']} feasible, {s['search_time_s']:.1f} s "
-        f"({s['candidates_per_s']:.0f}/s)",
-        f"chosen     Np = {st['Np']}, Nu = {st['Nu']}, lam = {st['lam']:.6g}, "
-        f"delta = {st['delta']:.6g}"
-        + (f" x (k/N)^{st['delta_ramp']:.3g}" if st["delta_ramp"] else "")
-        + f", T = (1 - {st['tau']:.6g} z^-1)^{st['T_order']}"
-        + ("" if s["found"] else "   (DOES NOT MEET THE SPEC: " + ", ".join(s["reasons"]) + ")"),
-    ]
-    for name, v in (("tuned", s), ("paper", s["paper_operating_point"]),
-                    ("PI", s["pi_baseline"])):
-        lines.append(
-            f"{name:<10} max|z| {v['max_pole_magnitude_over_set']:.6f}, zeta res/all "
+def _settings_line(st: dict[str, Any]) -> str:
+    lam = st["lam"] if isinstance(st["lam"], list) else [st["lam"]]
+    delta = st["delta"] if isinstance(st["delta"], list) else [st["delta"]]
+    lam_s = f"{lam[0]:.6g}" + (f" .. {lam[-1]:.6g} (lambda(j) = lam j^{st['lam_ramp']:.3g})"
+                               if len(lam) > 1 else "")
+    delta_s = f"{delta[0]:.6g}" + (f" .. {delta[-1]:.6g} (delta(j))" if len(delta) > 1 else "")
+    T = ", ".join(f"{c:.6g}" for c in st["T"])
+    return (f"Np = {st['Np']}, Nu = {st['Nu']}, N1 = {st['N1']}, N2 = {st['N2']}, "
+            f"lam = {lam_s}, delta = {delta_s}, T = [{T}]")
+
+
+def _settling(t_s: Any) -> str:
+    """Worst 2 % settling time in words: the tuner's inf (a step that never settles within
+    its hold time) reads "not settled within the hold time"."""
+    if t_s is None or not math.isfinite(float(t_s)):
+        return "not settled within the hold time (tune.hold_s)"
+    return f"{float(t_s) * 1e3:.4g} ms"
+
+
+def _figures(v: dict[str, Any]) -> str:
+    return (f"max|z| {v['max_pole_magnitude_over_set']:.6f}, zeta res/all "
             f"{v['min_damping_over_set']:.3f}/{v['min_damping_all_modes_over_set']:.3f}, "
-            f"overshoot {v['overshoot_pct']:.3g} %, settling "
-            f"{v['settling_time_s'] * 1e3:.4g} ms, M_shaft {v['peak_shaft_torque_Nm']:.4g} Nm, "
-            f"S_un {v['S_un_peak_db']:.3g} dB -> {'meets' if v['verified'] else 'fails'} spec")
-    lines.append(f"pareto     {s['pareto_size']} members on the search grid, "
-                 f"{len(s['pareto'])} re-verified and passing, "
-                 f"{s['pareto_rejected_on_verification']} failed the re-verification")
+            f"overshoot {v['overshoot_pct']:.3g} %, settling {_settling(v['settling_time_s'])}, "
+            f"M_shaft {v['peak_shaft_torque_Nm']:.4g} Nm, "
+            f"S_un {v['S_un_peak_db']:.3g} dB, S_yn {v['S_yn_peak_db']:.3g} dB, "
+            f"|CS| {v['CS_peak_db']:.3g} dB, |S| {v['S_peak_db']:.3g} dB -> "
+            f"{'meets' if v['verified'] else 'fails'} spec")
+
+
+def _text(s: dict[str, Any]) -> str:
+    lines = [
+        f"tune       GPC {s['candidates_evaluated']} candidates in total "
+        f"({s['candidates_coarse']} in the coarse stage, {s['duel_candidates_evaluated']} in "
+        f"the duel, the rest refinement), {s['candidates_feasible']} feasible in total; "
+        f"PI {s['pi_candidates_evaluated']} candidates, {s['pi_candidates_feasible']} "
+        f"feasible; {s['wall_time_s']:.1f} s",
+        "chosen     " + _settings_line(s["settings"])
+        + ("" if s["found"] else "   (DOES NOT MEET THE SPEC: " + ", ".join(s["reasons"]) + ")"),
+        f"           ({s['choice']})",
+    ]
+    for name, v in (("GPC", s), ("paper", s["paper_operating_point"]),
+                    ("PI tuned", s["pi_tuned"]), ("PI rule", s["pi_baseline"])):
+        lines.append(f"{name:<10} " + _figures(v))
+    lines.append("verdict    " + tr.verdict_text(s))
+    lines.append(f"fronts     GPC {len(s['fronts']['gpc'])} members, PI "
+                 f"{len(s['fronts']['pi'])} members on the search grid (five figures)")
     return "\n".join(lines)
 
 
@@ -79,8 +104,9 @@ def _text(s: dict[str, Any]) -> str:
 @handle_errors
 def tune(config_path: str | None, preset: str | None, overrides: tuple[str, ...],
          as_json: bool, out_dir: str | None, quiet: bool, workers: int | None) -> None:
-    """Search GPC settings (Np, Nu, lambda, tau, T order) that meet [tune]'s spec on every
-    plant of the uncertainty set; re-verify by analysis and simulation (incl. backlash)."""
+    """Tune the GPC (Np, Nu, lambda(j), delta(j), full T, N1) and the PI (gains, feedback
+    low-pass / notch, reference prefilter) on [tune]'s spec over the same plants; Pareto fronts
+    of both over five figures; choose the GPC that dominates the PIs, else the front's knee."""
     c = load_config(config_path, preset, overrides)
     if workers is not None and workers < 1:
         raise ConfigError(f"--workers = {workers} is invalid: allowed an integer >= 1")
@@ -93,7 +119,8 @@ def tune(config_path: str | None, preset: str | None, overrides: tuple[str, ...]
                  n_starts=t["refine_starts"], seed=t["seed"], workers=n_workers,
                  progress=not quiet and not as_json and sys.stderr.isatty(),
                  verify_points=c["analysis"]["ratio_points"], max_pareto=t["max_pareto"],
-                 log=log)
+                 pi_samples=t["pi_samples"], pi_refine_budget=t["pi_refine_budget"],
+                 duel_budget=t["duel_budget"], log=log)
     if out is not None:
         _write_outputs(out, s, problem, c)
     if as_json:
@@ -102,7 +129,7 @@ def tune(config_path: str | None, preset: str | None, overrides: tuple[str, ...]
         click.echo(_text(s))
         if out is not None:
             click.echo(f"wrote      {out / 'tune.json'}, {out / 'report.html'}, "
-                       f"{out / 'pareto.png'}, {out / 'responses.png'}, "
+                       f"{out / 'fronts.png'}, {out / 'duel.png'}, "
                        f"{out / 'tuned.toml'} (use with --config)")
     if not s["found"]:
         sys.exit(EXIT_FAILED)
@@ -110,31 +137,41 @@ def tune(config_path: str | None, preset: str | None, overrides: tuple[str, ...]
 
 def tuned_config(c: Any, problem: TuneProblem, cand: dict[str, Any]) -> Any:
     """The configuration ``c`` with its ``[gpc]`` section set to the tuned candidate, ready
-    for ``--config`` of every other command (SI weights; explicit δ(j) for a δ ramp)."""
+    for ``--config`` of every other command (SI weights; explicit T, N1, N2 and weight lists
+    where the candidate uses them)."""
     st = problem.space.settings(cand, c["control"]["dead_time"])
-    delta = list(st.delta) if isinstance(st.delta, tuple) else st.delta
-    return c.with_overrides({"gpc.Np": st.N_p, "gpc.Nu": st.N_u, "gpc.lam": st.lam,
-                             "gpc.delta": delta, "gpc.tau": cand["tau"],
-                             "gpc.T_order": int(cand["T_order"]),
-                             "gpc.T": None, "gpc.N1": None, "gpc.N2": None,
+    des = design_candidate(cand, problem)
+
+    def plain(v: Any) -> Any:
+        return [float(x) for x in v] if isinstance(v, tuple) else float(v)
+
+    return c.with_overrides({"gpc.Np": st.N_p, "gpc.Nu": st.N_u, "gpc.lam": plain(st.lam),
+                             "gpc.delta": plain(st.delta), "gpc.tau": float(st.tau),
+                             "gpc.T_order": int(st.T_order),
+                             "gpc.T": [float(x) for x in des.T],
+                             "gpc.N1": int(des.N1), "gpc.N2": int(des.N2),
                              "gpc.scaling": "si"})
 
 
 def _write_outputs(out: Any, s: dict[str, Any], problem: TuneProblem, c: Any) -> None:
-    cand = {k: s["settings"][k] for k in ("Np", "Nu", "lam", "delta", "tau", "T_order",
-                                           "delta_ramp")}
-    runs = comparison_runs(problem, {"tuned": cand, "paper": dict(PAPER_OPERATING_POINT),
-                                     "pi": None}, s["verify_ratio_points"])
-    summaries = {"tuned": s, "paper": s["paper_operating_point"], "pi": s["pi_baseline"]}
+    cand = s["parameters"]
+    runs = comparison_runs(problem, {"tuned": cand, "paper": dict(PAPER_OPERATING_POINT)},
+                           {"pi_tuned": s["pi_tuned"]["parameters"],
+                            "pi": s["pi_baseline"]["parameters"]}, s["verify_ratio_points"])
+    summaries = {"tuned": s, "paper": s["paper_operating_point"], "pi_tuned": s["pi_tuned"],
+                 "pi": s["pi_baseline"]}
+    sens = duel_sensitivities(problem, cand, s["pi_tuned"]["parameters"])
     files = {
         "pareto.png": tr.figure_png(tr.plot_pareto(s["pareto_search"], summaries, s["pareto"])),
+        "fronts.png": tr.figure_png(tr.plot_fronts(s)),
         "robustness.png": tr.figure_png(tr.plot_robustness(summaries)),
         "responses.png": tr.figure_png(tr.plot_runs(runs)),
+        "duel.png": tr.figure_png(tr.plot_duel(runs, s, sens)),
         "pareto.csv": _candidates_csv(s["pareto_search"]),
         "report.html": tr.render_report(
             s, runs, c.to_toml(),
             {"gpcdrive": __version__,
-             "generated": datetime.now(UTC).isoformat(timespec="seconds")}),
+             "generated": datetime.now(UTC).isoformat(timespec="seconds")}, sens),
         "tune.json": json.dumps(jsonable(s), indent=1, allow_nan=False),
         "tuned.toml": tuned_config(c, problem, cand).to_toml(),
     }

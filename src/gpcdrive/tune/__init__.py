@@ -1,12 +1,18 @@
-"""Robust auto-tuning of the GPC over a load-inertia (and c_T, d_T, dead-time) uncertainty set.
+"""Robust auto-tuning of the GPC — and of the PI, the same way — over a load-inertia (and c_T,
+d_T, dead-time) uncertainty set.
 
-``tune(problem)`` searches N_p, N_u, λ, τ and the T order n (coarse Sobol stage in parallel +
-pattern-search refinement) against a :class:`TuneSpec` on every plant of an
-:class:`UncertaintySet`, and re-verifies what it returns by analysis and time simulation.
+``tune(problem)`` (:func:`gpcdrive.tune.duel.tune`) searches the GPC (N_p, N_u, λ(j), δ(j),
+τ, T order, a free T root pair, N1; coarse Sobol stage in parallel + pattern-search
+refinement) and the PI (gains, feedback low-pass / notch, reference prefilter) against one
+:class:`TuneSpec` on every plant of an :class:`UncertaintySet`, builds both Pareto fronts over
+five figures, re-verifies by analysis and time simulation, and chooses the GPC that dominates
+the tuned and the baseline PI if one exists, else the knee of its front.
 """
 
+from gpcdrive.tune.duel import tune
 from gpcdrive.tune.evaluate import TuneProblem, evaluate, verify
-from gpcdrive.tune.search import pareto_front, search, tune
+from gpcdrive.tune.pi_tune import PISpace, evaluate_pi
+from gpcdrive.tune.search import pareto_front, search
 from gpcdrive.tune.spec import (
     PAPER_OPERATING_POINT,
     REASONS,
@@ -18,6 +24,7 @@ from gpcdrive.tune.spec import (
 
 __all__ = [
     "PAPER_OPERATING_POINT",
+    "PISpace",
     "REASONS",
     "PlantCase",
     "SearchSpace",
@@ -25,6 +32,7 @@ __all__ = [
     "TuneSpec",
     "UncertaintySet",
     "evaluate",
+    "evaluate_pi",
     "pareto_front",
     "search",
     "tune",

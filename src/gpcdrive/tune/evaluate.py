@@ -35,7 +35,6 @@ from gpcdrive.design.rst import RST
 from gpcdrive.errors import GpcdriveError, ParameterError, UnstableDesignWarning
 from gpcdrive.plant.discrete import DiscreteModel, discretize
 from gpcdrive.plant.two_mass import TwoMassParams
-from gpcdrive.sim.simulate import pi_gains, simulate
 from gpcdrive.tune.spec import PlantCase, SearchSpace, TuneSpec, UncertaintySet
 
 T_STEP_S = 0.01
@@ -100,7 +99,9 @@ class TuneProblem:
         space = SearchSpace(
             Np_min=t["Np_min"], Np_max=t["Np_max"], Nu_max=t["Nu_max"], lam_min=t["lam_min"],
             lam_max=t["lam_max"], delta=t["delta"], tau_min=t["tau_min"], tau_max=t["tau_max"],
-            T_order_max=t["T_order_max"], delta_ramp_max=t["delta_ramp_max"])
+            T_order_max=t["T_order_max"], delta_ramp_max=t["delta_ramp_max"],
+            lam_ramp_max=t["lam_ramp_max"], T2_r_max=t["T2_r_max"],
+            N1_extra_max=t["N1_extra_max"])
         return cls(c.data, unc, spec, space, n_freq=t["freq_points"], simulate=simulate,
                    step_rad_s=t["step_rad_s"], hold_s=t["hold_s"], objective=t["objective"])
 
@@ -149,19 +150,21 @@ class TuneProblem:
         """Linear plants plus the backlash case."""
         return self.uncertainty.simulation_cases(self.nominal, self.dead_time)
 
-    def case_config(self, case: PlantCase, controller: str = "gpc") -> Config:
+    def case_config(self, case: PlantCase, controller: str = "gpc",
+                    extra: dict[str, Any] | None = None) -> Config:
         """The configuration of one simulated plant.
 
         J_load varies through ``sim.J_load_ratio``, so the configured (nominal) plant stays the
         one the controllers are designed for: the GPC is passed in designed on the nominal
         model, the PI baseline (``controller = "pi"``) is tuned by the simulation on the
         nominal rigid-body model. c_T, d_T, backlash and dead time are the real plant's.
+        ``extra`` are further overrides (e.g. the ``pi.*`` keys of a PI candidate).
         """
         p = case.params
         return self.config.with_overrides({
             "sim.J_load_ratio": case.ratio, "plant.c_T": p.c_T, "plant.d_T": p.d_T,
             "plant.backlash_deg": case.backlash_deg, "control.dead_time": case.dead_time,
-            "sim.controller": controller, **self.scenario(),
+            "sim.controller": controller, **self.scenario(), **(extra or {}),
         })
 
     def scenario(self) -> dict[str, Any]:
@@ -200,7 +203,7 @@ def pi_baseline_rst(problem: TuneProblem) -> RST:
     PI's noise figures by |S/g| (≈ 34 dB at Nyquist); with T = 1 they are the standard -CS
     and S. Poles and the feedback path are unchanged (they do not involve T).
     """
-    kp, ki = pi_gains(problem.config)
+    kp, ki = problem.config.pi_gains()
     r = pi_rst(kp, ki, problem.nominal_model)
     return RST(R=r.R, S=r.S, T=np.array([1.0]), reference_gain=r.reference_gain,
                model=r.model)
@@ -212,7 +215,10 @@ def analyse_design(des: GPCDesign | RST, problem: TuneProblem, refine_peaks: boo
 
     Returns worst-case figures (``max_pole_magnitude_over_set``, ``min_damping_over_set``
     (resonant pair), ``min_damping_all_modes_over_set`` (every complex pair),
-    ``S_un_peak_db``, ``S_yn_peak_db``, and the high-frequency values at Nyquist
+    ``S_un_peak_db``, ``S_yn_peak_db`` (paper eqs. 21-22: T-weighted), the standard
+    forms ``S_peak_db`` (1/(1 + GC): the inverse modulus margin) and ``CS_peak_db``
+    (C/(1 + GC)) — equal to S_yn and |S_un| for T = 1, as for the PI — and the
+    high-frequency values at Nyquist
     ``S_un_nyquist_db``, ``S_yn_nyquist_db``) and the per-case lists ``cases``, ``ratios``,
     ``max_pole_magnitude``, ``damping``. The peaks are the maxima on the ``n_freq`` grid, or
     with ``refine_peaks`` located more precisely between grid points
@@ -220,7 +226,7 @@ def analyse_design(des: GPCDesign | RST, problem: TuneProblem, refine_peaks: boo
     """
     cases = problem.linear_cases()
     rst = des.rst if isinstance(des, GPCDesign) else des
-    mags, zetas, zall, sun, syn, nyq = [], [], [], [], [], []
+    mags, zetas, zall, sun, syn, sstd, cs, nyq = [], [], [], [], [], [], [], []
     for case, model in zip(cases, problem.linear_models, strict=True):
         poles = rst.poles(model)
         mags.append(float(np.max(np.abs(poles))))
@@ -228,7 +234,7 @@ def analyse_design(des: GPCDesign | RST, problem: TuneProblem, refine_peaks: boo
         zetas.append(resonant_pole_damping(poles, problem.Ts, case.params.resonance_hz).zeta)
         zall.append(min_mode_damping(poles, problem.Ts))
         sens = sensitivities(rst, model, problem.n_freq)
-        for name, acc in (("S_un", sun), ("S_yn", syn)):
+        for name, acc in (("S_un", sun), ("S_yn", syn), ("S", sstd), ("CS", cs)):
             acc.append(sens.peak(name)[0] if refine_peaks
                        else float(np.max(sens.magnitude_db(name))))
         nyq.append((sens.nyquist_db("S_un"), sens.nyquist_db("S_yn")))
@@ -238,6 +244,8 @@ def analyse_design(des: GPCDesign | RST, problem: TuneProblem, refine_peaks: boo
         "min_damping_all_modes_over_set": float(min(zall)),
         "S_un_peak_db": float(max(sun)),
         "S_yn_peak_db": float(max(syn)),
+        "S_peak_db": float(max(sstd)),
+        "CS_peak_db": float(max(cs)),
         "S_un_nyquist_db": float(max(n[0] for n in nyq)),
         "S_yn_nyquist_db": float(max(n[1] for n in nyq)),
         "cases": [c.label for c in cases],
@@ -253,10 +261,12 @@ SIM_KEYS = ("overshoot_pct", "settling_time_s", "peak_shaft_torque_Nm", "peak_cu
 
 def simulate_design(des: GPCDesign | None, problem: TuneProblem,
                     cases: list[PlantCase] | None = None,
-                    keep_results: bool = False) -> dict[str, Any]:
+                    keep_results: bool = False,
+                    pi: dict[str, Any] | None = None) -> dict[str, Any]:
     """Time simulations of the nominal design on every simulation case; worst-case figures.
 
-    ``des = None`` runs the PI baseline of ``[pi]`` instead (same plants, limits, scenario).
+    ``des = None`` runs the PI of ``[pi]`` instead (same plants, limits, scenario), with the
+    ``pi.*`` overrides ``pi`` (a tuned PI: gains and filters) if given.
 
     Per case: the worst overshoot and settling time over the reference steps of the scenario
     (a step that never settles counts as +inf) and the run-wide peaks of |M_shaft| and |i_sq*|.
@@ -269,7 +279,7 @@ def simulate_design(des: GPCDesign | None, problem: TuneProblem,
     results = []
     for case in cases:
         ctl = "pi" if des is None else "gpc"
-        res = simulate(problem.case_config(case, ctl), des)
+        res = problem.case_config(case, ctl, pi if des is None else None).simulate(des)
         m = run_metrics(res)
         steps = m["steps"]
         per_case.append({
@@ -352,7 +362,7 @@ def evaluate(cand: dict[str, float | int], problem: TuneProblem) -> dict[str, An
                            "stage": "design", "objective": math.inf}
     try:
         des = design_candidate(cand, problem)
-    except (GpcdriveError, ValueError, np.linalg.LinAlgError) as e:
+    except GpcdriveError as e:  # settings the design rejects; anything else is a bug
         out["reasons"] = ["invalid_settings"]
         out["error"] = str(e)
         out["violation"] = 1e6

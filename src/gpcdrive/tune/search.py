@@ -30,7 +30,13 @@ from tqdm import tqdm
 
 from gpcdrive.errors import ParameterError
 from gpcdrive.tune.evaluate import TuneProblem, design_candidate, evaluate, objective, verify
-from gpcdrive.tune.spec import PAPER_OPERATING_POINT, PARAMETERS, REASONS, SearchSpace
+from gpcdrive.tune.spec import (
+    CANDIDATE_DEFAULTS,
+    PAPER_OPERATING_POINT,
+    PARAMETERS,
+    REASONS,
+    SearchSpace,
+)
 
 PARETO_KEYS: tuple[str, ...] = ("settling_time_s", "max_pole_magnitude_over_set", "S_un_peak_db")
 """Objectives of the Pareto set (all minimised)."""
@@ -67,10 +73,15 @@ class Evaluator:
         Candidates per task.
     progress : bool
         Show a tqdm progress bar.
+    task : callable
+        The picklable top-level function ``task(candidates, problem) -> results`` a batch
+        runs (default :func:`evaluate_batch`, the GPC; the PI tuner passes its own).
     """
 
     def __init__(self, problem: TuneProblem, executor: Executor | None = None,
-                 batch_size: int = 16, progress: bool = False) -> None:
+                 batch_size: int = 16, progress: bool = False,
+                 task: Callable[..., list[dict[str, Any]]] | None = None) -> None:
+        self.task = evaluate_batch if task is None else task
         self.problem = problem
         self.executor = executor
         self.batch_size = max(1, int(batch_size))
@@ -94,10 +105,10 @@ class Evaluator:
             if self.executor is None:
                 outs = []
                 for b in batches:
-                    outs.append(evaluate_batch(b, self.problem))
+                    outs.append(self.task(b, self.problem))
                     bar.update(len(b))
             else:
-                futs = [self.executor.submit(evaluate_batch, b, self.problem) for b in batches]
+                futs = [self.executor.submit(self.task, b, self.problem) for b in batches]
                 outs = []
                 for f, b in zip(futs, batches, strict=True):
                     outs.append(f.result())
@@ -136,7 +147,8 @@ def sobol_candidates(space: SearchSpace, n: int, seed: int = 0) -> list[dict[str
 
 # ---- refinement -----------------------------------------------------------------------------
 
-_CONT = ("Np", "lam", "tau", "delta_ramp")
+_CONT = ("Np", "lam", "tau", "delta_ramp", "T2_r", "T2_theta", "lam_ramp", "prefilter_hz")
+_INT = ("Nu", "T_order", "N1_extra")
 
 
 def _to_unit(space: SearchSpace, c: dict[str, Any]) -> dict[str, float]:
@@ -145,8 +157,15 @@ def _to_unit(space: SearchSpace, c: dict[str, Any]) -> dict[str, float]:
     llam = (math.log10(c["lam"]) - math.log10(space.lam_min)) / max(
         math.log10(space.lam_max) - math.log10(space.lam_min), 1e-12)
     tau = (c["tau"] - space.tau_min) / max(space.tau_max - space.tau_min, 1e-12)
-    ramp = c.get("delta_ramp", 0.0) / space.delta_ramp_max if space.ramps else 0.0
-    return {"Np": lnp, "lam": llam, "tau": tau, "delta_ramp": ramp}
+    out = {"Np": lnp, "lam": llam, "tau": tau}
+    act = space.active
+    for name, hi in (("delta_ramp", space.delta_ramp_max), ("T2_r", space.T2_r_max),
+                     ("T2_theta", math.pi), ("lam_ramp", space.lam_ramp_max)):
+        if name in act:
+            out[name] = float(c.get(name, 0.0)) / hi
+    if "prefilter_hz" in act:
+        out["prefilter_hz"] = space.prefilter_to_unit(float(c.get("prefilter_hz", 0.0)))
+    return out
 
 
 def _from_unit(space: SearchSpace, c: dict[str, Any], u: dict[str, float]) -> dict[str, Any]:
@@ -157,8 +176,12 @@ def _from_unit(space: SearchSpace, c: dict[str, Any], u: dict[str, float]) -> di
     out["lam"] = 10 ** (math.log10(space.lam_min)
                         + uu["lam"] * (math.log10(space.lam_max) - math.log10(space.lam_min)))
     out["tau"] = space.tau_min + uu["tau"] * (space.tau_max - space.tau_min)
-    if space.ramps:
-        out["delta_ramp"] = uu["delta_ramp"] * space.delta_ramp_max
+    for name, hi in (("delta_ramp", space.delta_ramp_max), ("T2_r", space.T2_r_max),
+                     ("T2_theta", math.pi), ("lam_ramp", space.lam_ramp_max)):
+        if name in uu:
+            out[name] = uu[name] * hi
+    if "prefilter_hz" in uu:
+        out["prefilter_hz"] = space.prefilter_from_unit(min(uu["prefilter_hz"], 1.0 - 1e-12))
     return space.clip(out)
 
 
@@ -166,15 +189,15 @@ def _moves(space: SearchSpace, c: dict[str, Any], step: float) -> list[dict[str,
     u = _to_unit(space, c)
     out = []
     for k in _CONT:
-        if k in space.fixed or (k == "delta_ramp" and not space.ramps):
+        if k in space.fixed or k not in u:
             continue
         for s in (-step, step):
             out.append(_from_unit(space, c, {**u, k: u[k] + s}))
-    for k in ("Nu", "T_order"):
-        if k in space.fixed:
+    for k in _INT:
+        if k in space.fixed or k not in space.active:
             continue
         for s in (-1, 1):
-            out.append(space.clip({**c, k: c[k] + s}))
+            out.append(space.clip({**c, k: c.get(k, 0) + s}))
     keys = {_key(c)}
     uniq = []
     for m in out:
@@ -340,7 +363,8 @@ def search(problem: TuneProblem, n_samples: int = 1024, refine_budget: int = 120
         t_coarse = time.perf_counter() - t0
         if log:
             nf = sum(r["feasible"] for r in ev.results)
-            log(f"coarse: {n_coarse} candidates, {nf} feasible, {t_coarse:.1f} s")
+            log(f"coarse stage: {n_coarse} candidates, {nf} of them feasible, "
+                f"{t_coarse:.1f} s (the refinement adds more; totals at the end)")
         ranked = sorted(ev.results, key=score)
         starts, keys = [], set()
         for r in ranked:
@@ -385,21 +409,30 @@ def parameters_of(r: dict[str, Any]) -> dict[str, Any]:
 FIGURE_KEYS: tuple[str, ...] = (
     "max_pole_magnitude_over_set", "min_damping_over_set", "min_damping_all_modes_over_set",
     "overshoot_pct", "settling_time_s",
-    "peak_shaft_torque_Nm", "peak_current_A", "S_un_peak_db", "S_yn_peak_db",
+    "peak_shaft_torque_Nm", "peak_current_A", "S_un_peak_db", "S_yn_peak_db", "S_peak_db",
+    "CS_peak_db",
     "S_un_nyquist_db", "S_yn_nyquist_db",
 )
 """Worst-case figures reported for every returned design."""
 
 
 def settings_dict(cand: dict[str, Any], problem: TuneProblem) -> dict[str, Any]:
-    """The GPC settings of a candidate as plain JSON values (with N1, N2 and T)."""
+    """The GPC settings of a candidate as plain JSON values: a complete description — N1,
+    N2, Nu, the explicit T polynomial, λ and δ as numbers or (for weight sequences) explicit
+    lists — plus the search parameters they come from (τ, T order, ramps, T root pair)."""
     des = design_candidate(cand, problem)
     s = des.settings
-    return {"Np": s.N_p, "Nu": s.N_u, "lam": float(s.lam),
-            "delta": float(cand.get("delta", problem.space.delta)),
-            "delta_ramp": float(cand.get("delta_ramp", 0.0)),
-            "tau": float(s.tau), "T_order": int(s.T_order), "N1": des.N1, "N2": des.N2,
-            "T": [float(c) for c in des.T]}
+    c = {**CANDIDATE_DEFAULTS, **cand}
+
+    def num_or_list(v: Any) -> float | list[float]:
+        return [float(x) for x in v] if isinstance(v, tuple) else float(v)
+
+    return {"Np": s.N_p, "Nu": s.N_u, "lam": num_or_list(s.lam), "delta": num_or_list(s.delta),
+            "delta_base": float(c.get("delta", problem.space.delta)),
+            "delta_ramp": float(c["delta_ramp"]), "lam_ramp": float(c["lam_ramp"]),
+            "tau": float(s.tau), "T_order": int(s.T_order), "T2_r": float(c["T2_r"]),
+            "T2_theta": float(c["T2_theta"]), "N1_extra": int(c["N1_extra"]),
+            "N1": des.N1, "N2": des.N2, "T": [float(x) for x in des.T]}
 
 
 def _summary(v: dict[str, Any], problem: TuneProblem) -> dict[str, Any]:

@@ -273,9 +273,23 @@ class TuneSpec:
 
 # ---- the search space --------------------------------------------------------------------
 
-PARAMETERS: tuple[str, ...] = ("Np", "Nu", "lam", "tau", "T_order", "delta_ramp")
-"""The searched parameters, in the order of the unit-cube coordinates (``delta_ramp`` only
-when :attr:`SearchSpace.delta_ramp_max` > 0)."""
+PARAMETERS: tuple[str, ...] = ("Np", "Nu", "lam", "tau", "T_order", "delta_ramp", "T2_r",
+                               "T2_theta", "N1_extra", "lam_ramp", "prefilter_hz")
+"""The searched parameters, in the order of the unit-cube coordinates. The first five are
+always searched; each further one only when its range is switched on in
+:class:`SearchSpace` (``delta_ramp_max``, ``T2_r_max`` (with ``T2_theta``),
+``N1_extra_max``, ``lam_ramp_max``, ``prefilter_hz_max`` > 0)."""
+
+BASE_PARAMETERS = PARAMETERS[:5]
+
+CANDIDATE_DEFAULTS: dict[str, float | int] = {
+    "delta_ramp": 0.0, "T2_r": 0.0, "T2_theta": 0.0, "N1_extra": 0, "lam_ramp": 0.0,
+    "prefilter_hz": 0.0,
+}
+"""Values of the optional parameters when a candidate does not set them (structure off)."""
+
+PREFILTER_OFF_SHARE = 0.25
+"""Share of the prefilter coordinate that means "no prefilter" (the rest is log-uniform)."""
 
 
 def delta_sequence(delta: float, ramp: float, n: int) -> np.ndarray:
@@ -283,6 +297,32 @@ def delta_sequence(delta: float, ramp: float, n: int) -> np.ndarray:
     constant δ; ramp > 0 weights late errors more, the start of the window less)."""
     k = np.arange(1, n + 1, dtype=float)
     return delta * (k / n) ** ramp
+
+
+def lam_sequence(lam: float, ramp: float, n: int) -> np.ndarray:
+    """Control weights ``λ(j) = λ·j^ramp``, j = 1..N_u (ramp 0: constant λ; ramp > 0 makes
+    later moves of the control horizon dearer, so the first move carries the action)."""
+    return lam * np.arange(1, n + 1, dtype=float) ** ramp
+
+
+def t_polynomial(tau: float, order: int, r: float = 0.0, theta: float = 0.0) -> np.ndarray:
+    """The searched T polynomial ``(1 - τ z^-1)^n · (1 - 2 r cos θ z^-1 + r² z^-2)``.
+
+    The second factor is a free stable pair of roots ``r e^{±jθ}`` (r < 1): real and equal
+    for θ = 0, complex for 0 < θ < π, on the negative real axis for θ = π (there T is small
+    near Nyquist, where the paper's (1 - τz^-1)^n is largest); r = 0 switches it off.
+
+    Example
+    -------
+    >>> t_polynomial(0.5, 1, 0.5, math.pi).round(6).tolist()
+    [1.0, 0.5, -0.25, -0.125]
+    """
+    base = np.array([1.0])
+    for _ in range(int(order)):
+        base = np.convolve(base, [1.0, -float(tau)])
+    if r > 0.0:
+        base = np.convolve(base, [1.0, -2.0 * r * math.cos(theta), r * r])
+    return base
 
 
 @dataclass(frozen=True)
@@ -293,10 +333,15 @@ class SearchSpace:
     their integers. δ stays fixed: with constant weights the gain vector K depends on λ/δ only
     (``K = δ g / (δ Σg² + λ)`` for N_u = 1), so searching λ at fixed δ covers every ratio.
 
+    The structures the paper leaves open are searched when their range is > 0 (default: off,
+    the paper's structure): weight sequences δ(j) (``delta_ramp_max``) and λ(j)
+    (``lam_ramp_max``), a free second root pair of T (``T2_r_max``), N1 > d
+    (``N1_extra_max``) and a first-order reference prefilter (``prefilter_hz_max``).
+
     Parameters
     ----------
     Np_min, Np_max : int
-        Prediction horizon range (samples); N2 = Np, N1 = max(d, 1).
+        Prediction horizon range (samples); N2 = Np, N1 = max(d, 1) + N1_extra.
     Nu_max : int
         Largest control horizon (samples); N_u ranges over 1..Nu_max.
     lam_min, lam_max : float
@@ -308,9 +353,17 @@ class SearchSpace:
     T_order_max : int
         Largest T-filter order n; n ranges over 0..T_order_max.
     delta_ramp_max : float
-        Optional weight sequences: with a value > 0 a sixth coordinate searches the exponent
-        ``ramp`` in [0, delta_ramp_max] of δ(j) = δ·(k/N)^ramp (:func:`delta_sequence`);
-        0 (default) keeps constant weights, the paper's eq. (18).
+        Exponent range [0, max] of δ(j) = δ·(k/N)^ramp (:func:`delta_sequence`).
+    T2_r_max : float
+        Radius range [0, max] (< 1) of the extra T root pair ``r e^{±jθ}``, θ in [0, π]
+        (:func:`t_polynomial`).
+    N1_extra_max : int
+        N1 ranges over max(d, 1) .. max(d, 1) + N1_extra_max.
+    lam_ramp_max : float
+        Exponent range [0, max] of λ(j) = λ·j^ramp (:func:`lam_sequence`).
+    prefilter_hz_min, prefilter_hz_max : float
+        Corner range (Hz, log-uniform) of a first-order reference prefilter; a quarter of
+        the coordinate means "none".
     fixed : dict
         Parameters held at a value (names of :data:`PARAMETERS`).
     """
@@ -325,6 +378,11 @@ class SearchSpace:
     tau_max: float = 0.99
     T_order_max: int = 3
     delta_ramp_max: float = 0.0
+    T2_r_max: float = 0.0
+    N1_extra_max: int = 0
+    lam_ramp_max: float = 0.0
+    prefilter_hz_min: float = 2.0
+    prefilter_hz_max: float = 0.0
     fixed: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -341,19 +399,54 @@ class SearchSpace:
             raise ParameterError("tune.T_order_max", self.T_order_max, "an integer >= 0")
         check_positive("tune.delta", self.delta)
         check_nonnegative("tune.delta_ramp_max", self.delta_ramp_max)
+        check_nonnegative("tune.lam_ramp_max", self.lam_ramp_max)
+        if not 0.0 <= self.T2_r_max < 1.0:
+            raise ParameterError("tune.T2_r_max", self.T2_r_max, "a number in [0, 1)")
+        if int(self.N1_extra_max) < 0:
+            raise ParameterError("tune.N1_extra_max", self.N1_extra_max, "an integer >= 0")
+        check_positive("tune.prefilter_hz_min", self.prefilter_hz_min)
+        check_nonnegative("tune.prefilter_hz_max", self.prefilter_hz_max)
+        if self.prefilter_hz_max > 0.0 and self.prefilter_hz_max < self.prefilter_hz_min:
+            raise ParameterError("tune.prefilter_hz_max", self.prefilter_hz_max,
+                                 f"0 (off) or a number >= tune.prefilter_hz_min = "
+                                 f"{self.prefilter_hz_min}")
         unknown = set(self.fixed) - set(PARAMETERS)
         if unknown:
             raise ParameterError("fixed", sorted(unknown), f"names among {PARAMETERS}")
 
     @property
     def ramps(self) -> bool:
-        """Weight sequences searched (``delta_ramp_max > 0``)."""
+        """Weight sequences δ(j) searched (``delta_ramp_max > 0``)."""
         return self.delta_ramp_max > 0.0
 
     @property
+    def active(self) -> tuple[str, ...]:
+        """The searched parameters (unit-cube coordinates, in order)."""
+        on = {"delta_ramp": self.ramps, "T2_r": self.T2_r_max > 0.0,
+              "T2_theta": self.T2_r_max > 0.0, "N1_extra": self.N1_extra_max > 0,
+              "lam_ramp": self.lam_ramp_max > 0.0, "prefilter_hz": self.prefilter_hz_max > 0.0}
+        return BASE_PARAMETERS + tuple(p for p in PARAMETERS[5:] if on[p])
+
+    @property
     def dim(self) -> int:
-        """Number of unit-cube coordinates: 5, or 6 with weight sequences."""
-        return len(PARAMETERS) if self.ramps else len(PARAMETERS) - 1
+        """Number of unit-cube coordinates (5 for the paper's structure)."""
+        return len(self.active)
+
+    def prefilter_from_unit(self, u: float) -> float:
+        """Prefilter corner (Hz, 0: none) of a unit coordinate."""
+        if u < PREFILTER_OFF_SHARE:
+            return 0.0
+        x = (u - PREFILTER_OFF_SHARE) / (1.0 - PREFILTER_OFF_SHARE)
+        return float(math.exp(math.log(self.prefilter_hz_min) + x * (
+            math.log(self.prefilter_hz_max) - math.log(self.prefilter_hz_min))))
+
+    def prefilter_to_unit(self, f_hz: float) -> float:
+        """Inverse of :meth:`prefilter_from_unit` (0 Hz maps to the middle of the off share)."""
+        if f_hz <= 0.0:
+            return 0.5 * PREFILTER_OFF_SHARE
+        span = max(math.log(self.prefilter_hz_max) - math.log(self.prefilter_hz_min), 1e-12)
+        x = (math.log(f_hz) - math.log(self.prefilter_hz_min)) / span
+        return PREFILTER_OFF_SHARE + x * (1.0 - PREFILTER_OFF_SHARE)
 
     def from_unit(self, u: np.ndarray) -> dict[str, float | int]:
         """Map a point of the unit cube [0, 1)^dim to a candidate (parameter dict)."""
@@ -367,8 +460,19 @@ class SearchSpace:
             "tau": float(self.tau_min + u[3] * (self.tau_max - self.tau_min)),
             "T_order": int(u[4] * (self.T_order_max + 1)),
         }
-        if self.ramps:
-            cand["delta_ramp"] = float(u[5] * self.delta_ramp_max)
+        for name, x in zip(self.active[5:], u[5:], strict=True):
+            if name == "delta_ramp":
+                cand[name] = float(x * self.delta_ramp_max)
+            elif name == "T2_r":
+                cand[name] = float(x * self.T2_r_max)
+            elif name == "T2_theta":
+                cand[name] = float(x * math.pi)
+            elif name == "N1_extra":
+                cand[name] = int(x * (self.N1_extra_max + 1))
+            elif name == "lam_ramp":
+                cand[name] = float(x * self.lam_ramp_max)
+            else:
+                cand[name] = self.prefilter_from_unit(float(x))
         cand.update(self.fixed)
         return cand
 
@@ -380,22 +484,40 @@ class SearchSpace:
         out["lam"] = float(min(max(out["lam"], self.lam_min), self.lam_max))
         out["tau"] = float(min(max(out["tau"], self.tau_min), self.tau_max))
         out["T_order"] = int(min(max(round(out["T_order"]), 0), self.T_order_max))
-        if "delta_ramp" in out:
-            out["delta_ramp"] = float(min(max(out["delta_ramp"], 0.0), self.delta_ramp_max))
+        for name, hi in (("delta_ramp", self.delta_ramp_max), ("T2_r", self.T2_r_max),
+                         ("T2_theta", math.pi), ("lam_ramp", self.lam_ramp_max)):
+            if name in out:
+                out[name] = float(min(max(out[name], 0.0), hi))
+        if "N1_extra" in out:
+            out["N1_extra"] = int(min(max(round(out["N1_extra"]), 0), self.N1_extra_max))
+        if "prefilter_hz" in out and out["prefilter_hz"] > 0.0:
+            out["prefilter_hz"] = float(min(max(out["prefilter_hz"], self.prefilter_hz_min),
+                                            self.prefilter_hz_max))
         out.update(self.fixed)
         return out
 
     def settings(self, cand: dict[str, float | int], dead_time: int = 1) -> GPCSettings:
-        """The :class:`GPCSettings` of a candidate (N1 = max(d, 1), N2 = Np); with a
-        ``delta_ramp`` > 0 the command weights are the sequence of :func:`delta_sequence`
-        over the N2 - N1 + 1 cost instants (``dead_time`` d in samples fixes N1)."""
-        delta: float | tuple[float, ...] = float(cand.get("delta", self.delta))
-        ramp = float(cand.get("delta_ramp", 0.0))
-        n = int(cand["Np"]) - max(int(dead_time), 1) + 1
-        if ramp > 0.0 and n >= 1:
-            delta = tuple(delta_sequence(float(delta), ramp, n))
-        return GPCSettings(N_p=int(cand["Np"]), N_u=int(cand["Nu"]), lam=float(cand["lam"]),
-                           delta=delta, tau=float(cand["tau"]), T_order=int(cand["T_order"]))
+        """The :class:`GPCSettings` of a candidate: N1 = max(d, 1) + N1_extra, N2 = Np, the
+        explicit T of :func:`t_polynomial`, δ(j) of :func:`delta_sequence` over the
+        N2 - N1 + 1 cost instants for a ``delta_ramp`` > 0 and λ(j) of :func:`lam_sequence`
+        for a ``lam_ramp`` > 0 (``dead_time`` d in samples). The prefilter is outside the GPC
+        law (the tuner filters the reference profile)."""
+        c = {**CANDIDATE_DEFAULTS, **cand}
+        delta: float | tuple[float, ...] = float(c.get("delta", self.delta))
+        N1 = max(int(dead_time), 1) + int(c["N1_extra"])
+        n = int(c["Np"]) - N1 + 1
+        if float(c["delta_ramp"]) > 0.0 and n >= 1:
+            delta = tuple(delta_sequence(float(delta), float(c["delta_ramp"]), n))
+        lam: float | tuple[float, ...] = float(c["lam"])
+        if float(c["lam_ramp"]) > 0.0 and int(c["Nu"]) > 1:
+            lam = tuple(lam_sequence(float(lam), float(c["lam_ramp"]), int(c["Nu"])))
+        T = None  # the paper's (1 - τ z^-1)^n, built by GPCSettings itself
+        if float(c["T2_r"]) > 0.0:
+            T = tuple(float(x) for x in t_polynomial(float(c["tau"]), int(c["T_order"]),
+                                                     float(c["T2_r"]), float(c["T2_theta"])))
+        return GPCSettings(N_p=int(c["Np"]), N_u=int(c["Nu"]), lam=lam, delta=delta,
+                           tau=float(c["tau"]), T_order=int(c["T_order"]), T=T,
+                           N1=N1 if int(c["N1_extra"]) > 0 else None)
 
 
 PAPER_OPERATING_POINT: dict[str, float | int] = {

@@ -361,7 +361,7 @@ def run_study(study: Study, executor: Executor, store: ChunkStore | None = None,
                 i = pending.popleft()
                 s, e = study.bounds(i)
                 inflight[executor.submit(run_chunk, study.task, study.chunk_payload(i), s, e)] = i
-            for fut in executor.wait_first(inflight):
+            for fut in sorted(executor.wait_first(inflight), key=inflight.__getitem__):
                 i = inflight.pop(fut)
                 try:
                     out = fut.result()

@@ -47,6 +47,8 @@ class DaskExecutor(Executor):
             raise ConfigError(f"--scheduler {address!r} is invalid: allowed an address like "
                               f"tcp://HOST:8786")
         self.address = address
+        self._queue: Any = None
+        self._queued: set[Any] = set()
         try:
             self.client = Client(address, timeout=timeout_s, set_as_default=False)
         except OSError as e:
@@ -67,16 +69,34 @@ class DaskExecutor(Executor):
         return self.client.submit(fn, *args, pure=False)
 
     def as_completed(self, futures: Iterable[Any]) -> Iterator[Any]:
-        """:func:`distributed.as_completed`."""
+        """:class:`distributed.as_completed` on this client's event loop."""
         from distributed import as_completed  # noqa: PLC0415
 
-        return iter(as_completed(list(futures)))
+        return iter(as_completed(list(futures), loop=self.client.loop))
 
     def wait_first(self, futures: Iterable[Any]) -> set[Any]:
-        """:func:`distributed.wait` with ``FIRST_COMPLETED``."""
-        from distributed import wait  # noqa: PLC0415
+        """Block until at least one of ``futures`` is done; return every done one.
 
-        return set(wait(list(futures), return_when="FIRST_COMPLETED").done)
+        One :class:`distributed.as_completed` queue lives as long as the executor; futures
+        are added to it once, so a long study costs no new waiter per completion.
+        """
+        from distributed import as_completed  # noqa: PLC0415
+
+        want = {f.key: f for f in futures}
+        if self._queue is None:
+            self._queue = as_completed(loop=self.client.loop, raise_errors=False)
+        for k, f in want.items():
+            if k not in self._queued:
+                self._queue.add(f)
+                self._queued.add(k)
+        done: set[Any] = set()
+        while not done:
+            batch = [next(self._queue), *self._queue.next_batch(block=False)]
+            for f in batch:
+                self._queued.discard(f.key)
+                if f.key in want:  # others: futures of an earlier, abandoned run
+                    done.add(want[f.key])
+        return done
 
     def describe(self) -> dict[str, Any]:
         """``{"kind": "dask", "workers", "scheduler"}``."""

@@ -1,0 +1,158 @@
+"""Local executor and chunked studies: chunking never changes results, resume skips finished
+chunks, a worker that dies has its chunk rerun, workers die with their parent."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import gpcdrive.config as cfg
+from gpcdrive.errors import ConfigError
+from gpcdrive.exec import ChunkStore, LocalExecutor, Study, auto_chunk_size, run_study
+from gpcdrive.studies.batch import grid, grid_point, run_batch, run_sweep, sweep_study
+
+SHORT = ["sim.t_end=0.05", "sim.steps=[[0.005, 41.0], [0.03, 40.0]]", "gpc.Np=300"]
+SPEC = {"sim.J_load_ratio": [0.8, 1.0, 1.2], "plant.backlash_deg": [0.0, 1.0, 2.52]}
+
+
+def test_grid_point_is_the_grid_by_index():
+    spec = {"a": [1, 2, 3], "b": ["x", "y"], "c": [0.5, 1.5]}
+    g = grid(spec)
+    assert [grid_point(spec, i) for i in range(len(g))] == g  # itertools.product order
+
+
+def test_chunk_size_never_changes_the_rows():
+    base = cfg.load(overrides=SHORT)
+    ex = LocalExecutor(1)
+    a = list(run_sweep(base, SPEC, ex, chunk_size=1).rows())
+    b = list(run_sweep(base, SPEC, ex, chunk_size=4).rows())
+    c = run_batch(base, grid(SPEC), workers=2, progress=False, keep_steps=False)
+    assert a == b == c and len(a) == 9
+
+
+def test_resume_skips_finished_chunks(tmp_path):
+    base = cfg.load(overrides=SHORT)
+    st = sweep_study(base, SPEC, chunk_size=2)  # 5 chunks
+    full = list(run_study(st, LocalExecutor(1)).rows())
+
+    class Stop(Exception):
+        pass
+
+    def interrupt(i, rec):
+        if i == 1:
+            raise Stop
+
+    with pytest.raises(Stop):
+        run_study(st, LocalExecutor(1), store=ChunkStore(tmp_path, st), on_chunk=interrupt)
+    assert sorted(p.name for p in tmp_path.glob("part-*")) == ["part-000000.jsonl",
+                                                               "part-000001.jsonl"]
+    computed = []
+    run = run_study(st, LocalExecutor(1), store=ChunkStore(tmp_path, st),
+                    on_chunk=lambda i, rec: computed.append(i))
+    assert run.resumed == 2 and computed == [2, 3, 4]
+    assert list(run.rows()) == full  # resumed rows are bit-identical (JSON float round trip)
+    # another study in the same directory starts afresh instead of mixing rows
+    st2 = sweep_study(base, {"sim.J_load_ratio": [0.9]}, chunk_size=2)
+    run2 = run_study(st2, LocalExecutor(1), store=ChunkStore(tmp_path, st2))
+    assert run2.resumed == 0 and len(list(run2.rows())) == 1
+    assert not (tmp_path / "part-000004.jsonl").exists()
+
+
+def _die_once(payload, start, stop):
+    """A task whose worker process dies (SIGKILL) the first time it runs chunk 2."""
+    marker = Path(payload) / "died"
+    if start == 4 and not marker.exists():
+        marker.write_text(str(os.getpid()))
+        os.kill(os.getpid(), signal.SIGKILL)
+    return [{"i": i, "pid_free": i * i} for i in range(start, stop)]
+
+
+def test_dead_local_worker_has_its_chunk_rerun(tmp_path):
+    st = Study("die", _die_once, str(tmp_path), n=12, chunk_size=2)
+    with LocalExecutor(2) as ex:
+        run = run_study(st, ex)
+    assert (tmp_path / "died").exists()  # the worker really died
+    assert [r["i"] for r in run.rows()] == list(range(12))
+    assert run.reruns >= 1
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                fields = (d / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(d.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_sigkilled_sweep_parent_takes_its_workers_with_it(tmp_path):
+    # a sweep long enough to be mid-run when killed: 2 workers, 40 runs of 2 s
+    cmd = [sys.executable, "-c", "from gpcdrive.cli.main import main; main()", "sweep",
+           "--workers", "2", "--quiet",
+           "--set", "sim.t_end=2.0", "--set", "sim.steps=[[0.02, 50.0], [1.02, 40.0]]",
+           "--grid",
+           "sim.J_load_ratio=" + ",".join(f"{0.8 + 0.01 * k:.2f}" for k in range(40))]
+    err = open(tmp_path / "stderr.txt", "wb")
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        kids: list[int] = []
+        while time.monotonic() < deadline and len(kids) < 2 and p.poll() is None:
+            kids = _children(p.pid)
+            time.sleep(0.1)
+        assert len(kids) >= 2, ("the sweep did not start its workers: "
+                                + (tmp_path / "stderr.txt").read_text())
+        os.kill(p.pid, signal.SIGKILL)
+        p.wait(timeout=10)
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline and any(_alive(k) for k in kids):
+            time.sleep(0.05)
+        assert not any(_alive(k) for k in kids), "workers outlived their parent"
+    finally:
+        try:
+            os.killpg(p.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
+def test_auto_chunk_size_keeps_tasks_long_and_many():
+    # about TARGET_TASK_S = 0.5 s of work per task, >= 8 chunks, <= 4096 scenarios
+    assert auto_chunk_size(10**6, 1e-3) == 500
+    assert auto_chunk_size(16, 1e-3) == 2
+    assert auto_chunk_size(10**7, 1e-6) == 4096
+    assert auto_chunk_size(10, 60.0) == 1
+
+
+def test_study_rejects_bad_sizes():
+    with pytest.raises(ConfigError, match="--chunk-size"):
+        Study("x", _die_once, None, n=3, chunk_size=0)
+
+
+def test_parts_are_json_lines_with_exact_floats(tmp_path):
+    base = cfg.load(overrides=SHORT)
+    st = sweep_study(base, {"sim.J_load_ratio": [0.8, 1.1]}, chunk_size=1)
+    run = run_study(st, LocalExecutor(1), store=ChunkStore(tmp_path, st))
+    man = json.loads((tmp_path / "manifest.json").read_text())
+    assert man["study_key"] == st.key() and man["n_chunks"] == 2
+    first = json.loads((tmp_path / "part-000000.jsonl").read_text().splitlines()[0])
+    assert first == next(run.rows())

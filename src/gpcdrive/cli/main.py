@@ -26,9 +26,10 @@ COMMANDS: dict[str, str] = {
     "tune": "tune:tune",
     "simulate": "simulate:simulate",
     "sweep": "sweep:sweep",
-    "montecarlo": "montecarlo:montecarlo",
     "excite": "excite:excite",
     "identify": "identify:identify",
+    "montecarlo": "montecarlo:montecarlo",
+    "app": "app:app",
     # further commands register here, one line each
 }
 
@@ -42,9 +43,10 @@ SHORT_HELP: dict[str, str] = {
     "tune": "Robust auto-tuning over the J_load set.",
     "simulate": "Simulate one closed-loop run: metrics, CSV + PNG (or --json).",
     "sweep": "Batch of simulations over a parameter grid, in parallel.",
-    "montecarlo": "Monte-Carlo robustness: failure probabilities over N drives.",
     "excite": "Excitation for identification (multisine/PRBS); --simulate runs it.",
     "identify": "Identify J_drive, J_load, c_T, d_T (+ delay) from experiment data.",
+    "montecarlo": "Monte-Carlo robustness: failure probabilities over N drives.",
+    "app": "Interactive GPC designer in the browser (local web app).",
 }
 """One-line help shown by ``gpcdrive --help`` without importing the command modules."""
 

@@ -1,0 +1,249 @@
+// gpcdrive app: a small canvas line/scatter chart (linear or log x, optional equal aspect).
+// No dependencies; redraws a few thousand points in about a millisecond.
+"use strict";
+
+(function () {
+  const FONT = '11px system-ui, "DejaVu Sans", sans-serif';
+  const INK = "#1d2733", MUTED = "#5d6b7a", GRID = "#e6eaef", FRAME = "#b9c2cc";
+
+  function niceStep(span, n) {
+    const raw = span / Math.max(1, n);
+    const p = Math.pow(10, Math.floor(Math.log10(raw)));
+    const m = raw / p;
+    return (m < 1.5 ? 1 : m < 3 ? 2 : m < 7 ? 5 : 10) * p;
+  }
+
+  function linTicks(lo, hi, n) {
+    const step = niceStep(hi - lo, n);
+    const out = [];
+    if (!isFinite(step) || step <= 0 || (hi - lo) / step > 200) return { ticks: out, step: 1 };
+    for (let v = Math.ceil(lo / step) * step; v <= hi + step * 1e-9; v += step) {
+      out.push(Math.abs(v) < step * 1e-9 ? 0 : v);
+    }
+    return { ticks: out, step: step };
+  }
+
+  function fmtTick(v, step) {
+    if (v === 0) return "0";
+    const a = Math.abs(v);
+    if (a >= 1e4 || a < 1e-3) return v.toExponential(0);
+    const d = Math.max(0, -Math.floor(Math.log10(step) + 1e-9));
+    return v.toFixed(Math.min(d, 6));
+  }
+
+  function fmtLog(v) {
+    const e = Math.round(Math.log10(v));
+    const x = Math.pow(10, e);
+    if (e >= 0 && e <= 4) return String(x);
+    if (e < 0 && e >= -3) return x.toFixed(-e);
+    return "1e" + e;
+  }
+
+  class Chart {
+    // opts: {xlabel, ylabel, xlog, equal, legend: true, height}
+    constructor(canvas, opts) {
+      this.canvas = canvas;
+      this.opts = Object.assign({ legend: true }, opts || {});
+      this.series = [];
+      this.extras = {};
+      const ro = new ResizeObserver(() => this.draw());
+      ro.observe(canvas);
+    }
+
+    // series: [{x, y, color, width, dash, label, marker: "x"|"o"|"dot", size}]
+    // extras: {hlines: [{y, color, dash, label}], vlines: [...], circle, xlim, ylim}
+    setData(series, extras) {
+      this.series = series;
+      this.extras = extras || {};
+      let n = 0;
+      for (const s of series) n += s.y.length;
+      this.canvas.dataset.points = String(n);
+      this.canvas.dataset.series = String(series.length);
+      this.draw();
+    }
+
+    _range() {
+      const ex = this.extras;
+      let x0 = Infinity, x1 = -Infinity, y0 = Infinity, y1 = -Infinity;
+      for (const s of this.series) {
+        if (s.noRange) continue;
+        const xs = s.x, ys = s.y;
+        for (let i = 0; i < ys.length; i++) {
+          const x = xs[i], y = ys[i];
+          if (!isFinite(x) || !isFinite(y) || (this.opts.xlog && x <= 0)) continue;
+          if (x < x0) x0 = x; if (x > x1) x1 = x;
+          if (y < y0) y0 = y; if (y > y1) y1 = y;
+        }
+      }
+      for (const h of ex.hlines || []) { if (h.y < y0) y0 = h.y; if (h.y > y1) y1 = h.y; }
+      if (ex.xlim) { x0 = ex.xlim[0]; x1 = ex.xlim[1]; }
+      if (ex.ylim) { y0 = ex.ylim[0]; y1 = ex.ylim[1]; }
+      if (!isFinite(x0)) { x0 = this.opts.xlog ? 1 : 0; x1 = this.opts.xlog ? 10 : 1; }
+      if (!isFinite(y0)) { y0 = -1; y1 = 1; }
+      if (x1 - x0 <= 0) {
+        if (this.opts.xlog) { x0 /= 2; x1 *= 2; } else { x0 -= 0.5; x1 += 0.5; }
+      }
+      if (y1 - y0 <= 0) { const d = Math.abs(y0) * 0.05 || 0.5; y0 -= d; y1 += d; }
+      if (!ex.ylim) { const pad = (y1 - y0) * 0.06; y0 -= pad; y1 += pad; }
+      return [x0, x1, y0, y1];
+    }
+
+    draw() {
+      const c = this.canvas, dpr = window.devicePixelRatio || 1;
+      const W = c.clientWidth, H = c.clientHeight;
+      if (!W || !H) return;
+      if (c.width !== Math.round(W * dpr) || c.height !== Math.round(H * dpr)) {
+        c.width = Math.round(W * dpr); c.height = Math.round(H * dpr);
+      }
+      const g = c.getContext("2d");
+      g.setTransform(dpr, 0, 0, dpr, 0, 0);
+      g.clearRect(0, 0, W, H);
+      g.font = FONT;
+      const L = 52, R = 10, T = 8, B = this.opts.xlabel ? 32 : 18;
+      const pw = W - L - R, ph = H - T - B;
+      let [x0, x1, y0, y1] = this._range();
+      const xlog = !!this.opts.xlog;
+      if (this.opts.equal) {  // same scale on both axes (pole map)
+        const sx = (x1 - x0) / pw, sy = (y1 - y0) / ph, s = Math.max(sx, sy);
+        const cx = (x0 + x1) / 2, cy = (y0 + y1) / 2;
+        x0 = cx - s * pw / 2; x1 = cx + s * pw / 2; y0 = cy - s * ph / 2; y1 = cy + s * ph / 2;
+      }
+      const lx0 = xlog ? Math.log10(x0) : x0, lx1 = xlog ? Math.log10(x1) : x1;
+      const X = xlog ? (v) => L + (Math.log10(v) - lx0) / (lx1 - lx0) * pw
+                     : (v) => L + (v - x0) / (x1 - x0) * pw;
+      const Y = (v) => T + (y1 - v) / (y1 - y0) * ph;
+      this.map = { X, Y, L, T, pw, ph };
+      // grid and ticks
+      g.strokeStyle = GRID; g.lineWidth = 1; g.fillStyle = MUTED;
+      g.textAlign = "center"; g.textBaseline = "top";
+      if (xlog && isFinite(lx0) && isFinite(lx1) && lx1 - lx0 < 30) {
+        for (let e = Math.floor(lx0); e <= Math.floor(lx1); e++) {
+          for (let m = 1; m < 10; m++) {
+            const v = m * Math.pow(10, e);
+            const px = X(v);
+            if (px < L - 0.5 || px > L + pw + 0.5) continue;
+            g.strokeStyle = m === 1 ? "#d5dbe2" : GRID;
+            g.beginPath(); g.moveTo(px, T); g.lineTo(px, T + ph); g.stroke();
+            if (m === 1) g.fillText(fmtLog(v), px, T + ph + 4);
+          }
+        }
+      } else if (!xlog) {
+        const xt = linTicks(x0, x1, Math.max(2, pw / 80));
+        for (const v of xt.ticks) {
+          const px = X(v);
+          g.beginPath(); g.moveTo(px, T); g.lineTo(px, T + ph); g.stroke();
+          g.fillText(fmtTick(v, xt.step), px, T + ph + 4);
+        }
+      }
+      const yt = linTicks(y0, y1, Math.max(2, ph / 40));
+      g.textAlign = "right"; g.textBaseline = "middle";
+      for (const v of yt.ticks) {
+        const py = Y(v);
+        g.strokeStyle = v === 0 ? "#c3cbd4" : GRID;
+        g.beginPath(); g.moveTo(L, py); g.lineTo(L + pw, py); g.stroke();
+        g.fillText(fmtTick(v, yt.step), L - 5, py);
+      }
+      // labels
+      g.fillStyle = INK;
+      if (this.opts.xlabel) { g.textAlign = "center"; g.textBaseline = "bottom";
+        g.fillText(this.opts.xlabel, L + pw / 2, H - 1); }
+      if (this.opts.ylabel) {
+        g.save(); g.translate(11, T + ph / 2); g.rotate(-Math.PI / 2);
+        g.textAlign = "center"; g.textBaseline = "middle"; g.fillText(this.opts.ylabel, 0, 0);
+        g.restore();
+      }
+      // plot area
+      g.save();
+      g.beginPath(); g.rect(L, T, pw, ph); g.clip();
+      const ex = this.extras;
+      if (ex.circle) {
+        g.strokeStyle = "#7d8a97"; g.lineWidth = 1; g.setLineDash([4, 3]);
+        g.beginPath();
+        g.ellipse(X(0), Y(0), Math.abs(X(1) - X(0)), Math.abs(Y(1) - Y(0)), 0, 0, 2 * Math.PI);
+        g.stroke(); g.setLineDash([]);
+      }
+      for (const h of ex.hlines || []) {
+        g.strokeStyle = h.color || "#b3261e"; g.lineWidth = 1; g.setLineDash(h.dash || [6, 4]);
+        g.beginPath(); g.moveTo(L, Y(h.y)); g.lineTo(L + pw, Y(h.y)); g.stroke();
+        g.setLineDash([]);
+        if (h.label) { g.fillStyle = h.color || "#b3261e"; g.textAlign = "right";
+          g.textBaseline = "bottom"; g.fillText(h.label, L + pw - 4, Y(h.y) - 2); }
+      }
+      for (const v of ex.vlines || []) {
+        if (xlog && v.x <= 0) continue;
+        g.strokeStyle = v.color || MUTED; g.lineWidth = 1; g.setLineDash(v.dash || [2, 3]);
+        g.beginPath(); g.moveTo(X(v.x), T); g.lineTo(X(v.x), T + ph); g.stroke();
+        g.setLineDash([]);
+        if (v.label) { g.fillStyle = v.color || MUTED; g.textAlign = "left";
+          g.textBaseline = "top"; g.fillText(v.label, X(v.x) + 3, T + 2); }
+      }
+      for (const s of this.series) this._drawSeries(g, s, X, Y, xlog);
+      g.restore();
+      g.strokeStyle = FRAME; g.lineWidth = 1; g.strokeRect(L + 0.5, T + 0.5, pw, ph);
+      if (this.opts.legend) this._legend(g, L + 8, T + 6);
+    }
+
+    _drawSeries(g, s, X, Y, xlog) {
+      const xs = s.x, ys = s.y, n = ys.length;
+      g.strokeStyle = s.color; g.fillStyle = s.color; g.lineWidth = s.width || 1.5;
+      g.setLineDash(s.dash || []);
+      if (!s.marker) {
+        g.beginPath();
+        let pen = false;
+        for (let i = 0; i < n; i++) {
+          const x = xs[i], y = ys[i];
+          if (!isFinite(x) || !isFinite(y) || (xlog && x <= 0)) { pen = false; continue; }
+          const px = X(x), py = Y(Math.max(-1e12, Math.min(1e12, y)));
+          if (pen) g.lineTo(px, py); else { g.moveTo(px, py); pen = true; }
+        }
+        g.stroke(); g.setLineDash([]);
+        return;
+      }
+      g.setLineDash([]);
+      const r = s.size || 3;
+      for (let i = 0; i < n; i++) {
+        if (!isFinite(xs[i]) || !isFinite(ys[i])) continue;
+        const px = X(xs[i]), py = Y(ys[i]);
+        if (s.colors) { g.strokeStyle = s.colors[i]; g.fillStyle = s.colors[i]; }
+        g.beginPath();
+        if (s.marker === "x") {
+          g.moveTo(px - r, py - r); g.lineTo(px + r, py + r);
+          g.moveTo(px - r, py + r); g.lineTo(px + r, py - r); g.stroke();
+        } else if (s.marker === "o") {
+          g.arc(px, py, r, 0, 2 * Math.PI); g.stroke();
+        } else {
+          g.arc(px, py, r, 0, 2 * Math.PI); g.fill();
+        }
+      }
+    }
+
+    _legend(g, x, y) {
+      const items = this.series.filter((s) => s.label);
+      if (!items.length) return;
+      g.font = FONT; g.textBaseline = "middle"; g.textAlign = "left";
+      const w = Math.max(...items.map((s) => g.measureText(s.label).width)) + 34;
+      const h = items.length * 15 + 6;
+      g.fillStyle = "rgba(255,255,255,0.88)"; g.strokeStyle = "#d4dae1";
+      g.fillRect(x, y, w, h); g.strokeRect(x + 0.5, y + 0.5, w, h);
+      items.forEach((s, i) => {
+        const yy = y + 10 + i * 15;
+        g.strokeStyle = s.legendColor || s.color; g.fillStyle = s.legendColor || s.color;
+        g.lineWidth = s.width || 1.5;
+        if (s.marker) {
+          g.beginPath();
+          if (s.marker === "x") { g.moveTo(x + 10, yy - 3); g.lineTo(x + 16, yy + 3);
+            g.moveTo(x + 10, yy + 3); g.lineTo(x + 16, yy - 3); g.stroke(); }
+          else if (s.marker === "o") { g.arc(x + 13, yy, 3, 0, 2 * Math.PI); g.stroke(); }
+          else { g.arc(x + 13, yy, 2.5, 0, 2 * Math.PI); g.fill(); }
+        } else {
+          g.setLineDash(s.dash || []);
+          g.beginPath(); g.moveTo(x + 5, yy); g.lineTo(x + 22, yy); g.stroke();
+          g.setLineDash([]);
+        }
+        g.fillStyle = INK; g.fillText(s.label, x + 27, yy);
+      });
+    }
+  }
+
+  window.GpcPlot = { Chart: Chart };
+})();

@@ -43,6 +43,12 @@ FORBIDDEN: dict[str, set[str]] = {
 }
 """Pairs the issue names explicitly (most are implied by the layer order as well)."""
 
+FORBIDDEN_EXCEPT: set[str] = {
+    # the adapter that builds the code generators' object arguments (design, plant, limits)
+    # from a Config for the CLI and the app; the generators themselves take objects
+    "gpcdrive.codegen.from_config",
+}
+
 ALLOWED_UPWARD: set[tuple[str, str]] = {
     # SimulationResult.metrics() / .plot(): the python-control pattern (TimeResponseData.plot
     # → timeplot.py); the result stays a plain container, metrics and figures live above it
@@ -123,7 +129,8 @@ def test_imports_go_downwards(path: Path):
         if theirs not in LAYERS:
             problems.append(f"line {line}: {target} has no layer")
             continue
-        bad = (LAYERS[theirs] > LAYERS[mine] or theirs in FORBIDDEN.get(mine, set())
+        forbidden = FORBIDDEN.get(mine, set()) if me not in FORBIDDEN_EXCEPT else set()
+        bad = (LAYERS[theirs] > LAYERS[mine] or theirs in forbidden
                or (theirs == "cli" and mine != "cli"))
         if bad and lazy and (me, target) in ALLOWED_UPWARD:
             continue

@@ -10,69 +10,27 @@ section.key=value`` overrides apply on top.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
-import math
 import tomllib
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from gpcdrive.design.gpc import GPCDesign, GPCSettings, Scaling, design_gpc
-from gpcdrive.errors import ConfigError
+from gpcdrive.errors import ConfigError, ParameterError
 from gpcdrive.fileio import read_input_text
 from gpcdrive.plant.discrete import DiscreteModel, discretize
+from gpcdrive.plant.machine import InductionMachineParams
 from gpcdrive.plant.nonlinear import NonlinearTwoMass
 from gpcdrive.plant.two_mass import TwoMassParams
-from gpcdrive.schema import fields_of
+from gpcdrive.schema import Field, fields_of, to_config_value
+from gpcdrive.schema import check_value as _check_value
+from gpcdrive.sim.drive import FOCDrive
 from gpcdrive.sim.scenario import Scenario
 
 # ---- field declarations --------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Field:
-    """One configuration key.
-
-    kind: ``float``, ``int``, ``str``, ``bool``, ``floats`` (number or list of numbers),
-    ``polynomial`` (list of numbers), ``pairs`` (list of [t, value] pairs).
-    """
-
-    kind: str
-    default: Any
-    doc: str
-    unit: str = ""
-    lo: float | None = None
-    hi: float | None = None
-    lo_open: bool = False
-    hi_open: bool = False
-    choices: tuple[str, ...] = ()
-    optional: bool = False
-    min_items: int = 0
-
-    def allowed(self) -> str:
-        """Human-readable allowed range."""
-        if self.kind == "str":
-            if not self.choices:  # free text
-                return "a string"
-            return "one of " + ", ".join(repr(c) for c in self.choices)
-        if self.kind == "bool":
-            return "true or false"
-        if self.kind == "pairs":
-            least = f"at least {self.min_items} " if self.min_items else ""
-            return f"a list of {least}[t_s, value] pairs with t_s >= 0 in increasing order"
-        if self.kind == "polynomial":
-            return "a list of numbers"
-        what = {"int": "an integer", "float": "a number", "floats": "a number or list of numbers"}
-        parts = []
-        if self.lo is not None:
-            parts.append(f"{'>' if self.lo_open else '>='} {self.lo:g}")
-        if self.hi is not None:
-            parts.append(f"{'<' if self.hi_open else '<='} {self.hi:g}")
-        rng = (" " + " and ".join(parts)) if parts else ""
-        unit = f" ({self.unit})" if self.unit else ""
-        return f"{what[self.kind]}{rng}{unit}"
 
 
 def _num(kind: str = "float", **kw: Any) -> Callable[..., Field]:
@@ -95,77 +53,70 @@ def _choice(default: str, doc: str, *choices: str) -> Field:
     return Field("str", default, doc, choices=choices)
 
 
+def _declared(*classes: Any) -> dict[str, Field]:
+    """``{"section.key": Field}`` of the :func:`~gpcdrive.schema.param` fields of ``classes``
+    (a class, or an instance whose values become the defaults: a named constructor)."""
+    out: dict[str, Field] = {}
+    for c in classes:
+        for name, (key, f) in fields_of(c).items():
+            default = getattr(c, name) if not isinstance(c, type) else f.default
+            out[key] = dataclasses.replace(f, default=to_config_value(default))
+    return out
+
+
+DECLARED: dict[str, Field] = _declared(
+    TwoMassParams.kiel2010(), NonlinearTwoMass, GPCSettings, Scenario, FOCDrive,
+    InductionMachineParams.kiel_5p5kw())
+"""The keys declared by the dataclasses of the chain (one source of truth: type, unit, range,
+help text in the field metadata; defaults of the paper's point from the dataclass defaults or
+the named constructors ``TwoMassParams.kiel2010()``, ``InductionMachineParams.kiel_5p5kw()``)."""
+
+
+def _pick(section: str, *keys: str) -> dict[str, Field]:
+    """The declared fields ``section.key`` in the order given."""
+    return {k: DECLARED[f"{section}.{k}"] for k in keys}
+
+
 SCHEMA: dict[str, dict[str, Field]] = {
+    # [plant]: TwoMassParams (+ kiel2010 values), NonlinearTwoMass; rated data: config only
     "plant": {
-        "J_drive": pos(0.03338, "motor-side inertia incl. clutch", "kg m^2"),
-        "J_load": pos(0.12887, "load-side inertia incl. torque sensor and flywheel", "kg m^2"),
-        "c_T": pos(1700.0, "shaft stiffness (Table III prints 17000, a misprint: 1700 gives "
-                   "the measured 40.3 Hz)", "Nm/rad"),
-        "d_T": nonneg(0.15, "internal shaft damping", "Nm s/rad"),
-        "k_T": pos(1.71, "torque per A of i_sq* (assumed: 1.5 p (Lm/Lr) Psi_R = 1.5*2*0.95*0.6)",
-                   "Nm/A"),
-        "backlash_deg": nonneg(0.0, "total backlash gap of the clutch (paper: 0 to 10.51)",
-                               "deg", hi=360.0, hi_open=True),
-        "friction_coulomb_drive_Nm": nonneg(0.0, "Coulomb friction, motor side", "Nm"),
-        "friction_viscous_drive_Nms": nonneg(0.0, "viscous friction, motor side", "Nm s/rad"),
-        "friction_coulomb_load_Nm": nonneg(0.0, "Coulomb friction, load side", "Nm"),
-        "friction_viscous_load_Nms": nonneg(0.0, "viscous friction, load side", "Nm s/rad"),
+        **_pick("plant", "J_drive", "J_load", "c_T", "d_T", "k_T", "backlash_deg",
+                "friction_coulomb_drive_Nm", "friction_viscous_drive_Nms",
+                "friction_coulomb_load_Nm", "friction_viscous_load_Nms"),
         "speed_rated_rad_s": pos(151.8, "rated motor speed for eq. (15) (5.5 kW 4-pole: "
                                  "1450 rpm, assumed)", "rad/s"),
         "torque_rated_Nm": pos(36.2, "rated motor torque for eq. (15) (5.5 kW / 151.8 rad/s, "
                                "assumed)", "Nm"),
     },
+    # [control]: fs and w_max_rad_s config only; dead_time, i_max from Scenario
     "control": {
         "fs": pos(3000.0, "speed-control sampling frequency", "Hz", hi=1e7),
-        "dead_time": _int(1, "current-loop / PWM dead time d of eq. (5)", 0, 1000, "samples"),
-        "i_max": pos(8.0, "limit of the q-current reference i_sq*", "A"),
+        **_pick("control", "dead_time", "i_max"),
         "w_max_rad_s": pos(None, "plausibility bound on |measured speed| and |reference| of the "
                            "generated controller: samples beyond it are held like a non-finite "
                            "sample (default: 4 x plant.speed_rated_rad_s)", "rad/s",
                            optional=True),
     },
+    # [gpc]: GPCSettings; the scaling keys build its Scaling
     "gpc": {
-        "Np": _int(600, "prediction horizon N_p", 1, 1_000_000, "samples"),
-        "Nu": _int(1, "control horizon N_u (1 <= Nu <= N2 - N1 + 1)", 1, 1_000_000, "samples"),
-        "N1": _int(None, "minimum cost horizon (default max(d, 1), eq. 12)", 1, 1_000_000,
-                   "samples", optional=True),
-        "N2": _int(None, "maximum cost horizon (default Np, eq. 13)", 1, 1_000_000, "samples",
-                   optional=True),
-        "lam": Field("floats", 20.0, "control weighting lambda (scalar or Nu values)",
-                     "(scaled u)^-2", lo=0.0, lo_open=True),
-        "delta": Field("floats", 0.4, "command weighting delta (scalar or N2-N1+1 values)",
-                       "(scaled y)^-2", lo=0.0),
-        "tau": Field("float", 0.97, "T-filter root of eq. (19)", lo=0.0, hi=1.0, hi_open=True),
-        "T_order": _int(2, "T-filter order n of eq. (19)", 0, 20),
-        "T": Field("polynomial", None, "explicit monic stable T(z^-1) coefficients (overrides "
-                   "tau, T_order)", optional=True),
+        **_pick("gpc", "Np", "Nu", "N1", "N2", "lam", "delta", "tau", "T_order", "T"),
         "scaling": _choice("si", "units the weights refer to: 'si' (rad/s, A) or 'pu'",
                            "si", "pu"),
         "speed_base_rad_s": pos(151.8, "base speed for scaling = 'pu'", "rad/s"),
         "current_base_A": pos(8.0, "base current for scaling = 'pu'", "A"),
     },
+    # [sim]: Scenario; controller, drive and J_load_ratio choose and change the objects
     "sim": {
-        "t_end": pos(0.3, "simulated time", "s", hi=3600.0),
-        "w0": Field("float", 40.0, "initial speed and reference", "rad/s"),
-        "steps": Field("pairs", [[0.01, 50.0], [0.15, 40.0]],
-                       "reference steps [[t_s, w_rad_s], ...] from w0", min_items=1),
-        "substeps": _int(10, "integration sub-steps per control period (RK4)", 1, 10_000),
+        **_pick("sim", "t_end", "w0", "steps", "substeps"),
         "controller": _choice("gpc", "speed controller", "gpc", "pi"),
-        "current_loop": _choice("deadtime", "actuator model", "deadtime", "first_order"),
+        **_pick("sim", "current_loop"),
         "drive": _choice("two_mass", "plant model: linear/nonlinear two-mass or full IM + "
                          "R-FOC drive", "two_mass", "foc"),
-        "current_bandwidth_hz": pos(500.0, "bandwidth of the first-order current loop", "Hz"),
-        "load_steps": Field("pairs", [], "load-torque steps [[t_s, M_load_Nm], ...]"),
-        "noise_std_rad_s": nonneg(0.0, "white noise on the measured motor speed", "rad/s"),
-        "encoder_lines": _int(0, "encoder counts per revolution as the counter sees them (4x "
-                              "the lines for x4 quadrature; 0: ideal speed sensor)",
-                              0, 10_000_000),
-        "seed": _int(0, "noise seed", 0, 2**32 - 1),
+        **_pick("sim", "current_bandwidth_hz", "load_steps", "noise_std_rad_s",
+                "encoder_lines", "seed"),
         "J_load_ratio": pos(1.0, "simulated J_load / configured J_load (the controller is "
                             "designed for the configured plant: model mismatch)"),
-        "stable_tol_pct": pos(10.0, "stability verdict: a step window is stable if its "
-                              "|speed error| ends below this % of the step size or still "
-                              "decays (see analysis.metrics)", "%"),
+        **_pick("sim", "stable_tol_pct"),
     },
     "pi": {
         "tuning": _choice("bandwidth", "PI tuning on the rigid-body model k_T/(J_total s)",
@@ -197,38 +148,12 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "dead_time_max": _int(20, "largest dead time tried for the dead-time robustness", 0,
                               1000, "samples"),
     },
-    "drive": {
-        "U_dc": pos(565.0, "DC-link voltage of the averaged VSI (paper's operating point)", "V"),
-        "psi_ref": pos(0.6, "rotor-flux reference Psi_R* (T-circuit rotor flux)", "Vs"),
-        "i_s_max": pos(None, "total stator-current limit i_S,max (default: control.i_max); "
-                       "i_sq is limited to sqrt(i_S,max^2 - i_sd*^2)", "A", optional=True),
-        "current_bandwidth_hz": pos(200.0, "designed -3 dB bandwidth of the closed PI current "
-                                    "loops (discrete design, no overshoot up to 0.073 fs)",
-                                    "Hz"),
-        "flux_bandwidth_hz": pos(5.0, "double closed-loop pole -2 pi f of the I-P flux loop",
-                                 "Hz"),
-        "pwm_delay": _int(1, "PWM update / sampling delay of the inverter", 0, 4, "periods"),
-        "pwm": _choice("averaged", "inverter model: averaged VSI (voltage vector held over the "
-                       "period) or carrier-comparison PWM (7 switching segments per period, "
-                       "switching frequency = control.fs)", "averaged", "carrier"),
-        "delay_compensation": Field("bool", True, "advance the inverse-Park angle by "
-                                    "(pwm_delay + 1/2) w_s Ts"),
-        "decoupling": Field("bool", True, "feed forward cross-coupling and back-EMF voltages"),
-        "start_magnetised": Field("bool", True, "start with the rotor flux at psi_ref (else "
-                                  "from zero flux)"),
-        "est_R_r_ratio": pos(1.0, "estimator's R_r / machine's R_r (parameter mismatch)"),
-        "est_L_m_ratio": pos(1.0, "estimator's L_m / machine's L_m (parameter mismatch)"),
-    },
-    "machine": {
-        "pole_pairs": _int(2, "pole pairs p (5.5 kW 4-pole preset, assumed)", 1, 100),
-        "R_s": pos(1.2, "stator resistance (assumed, typical of 5.5 kW)", "Ohm"),
-        "R_r": pos(1.0, "rotor resistance referred to the stator (assumed)", "Ohm"),
-        "L_m": pos(0.20, "magnetising inductance (assumed)", "H"),
-        "L_ls": pos(0.20 * (1 / 0.95 - 1), "stator leakage inductance (chosen: L_m/L_r = "
-                    "0.95)", "H"),
-        "L_lr": pos(0.20 * (1 / 0.95 - 1), "rotor leakage inductance (chosen: L_m/L_r = 0.95, "
-                    "so k_T(0.6 Vs) = 1.71 Nm/A)", "H"),
-    },
+    # [drive]: FOCDrive (inverter, R-FOC, estimator mismatch, start)
+    "drive": _pick("drive", "U_dc", "psi_ref", "i_s_max", "current_bandwidth_hz",
+                   "flux_bandwidth_hz", "pwm_delay", "pwm", "delay_compensation", "decoupling",
+                   "start_magnetised", "est_R_r_ratio", "est_L_m_ratio"),
+    # [machine]: InductionMachineParams (+ kiel_5p5kw values)
+    "machine": _pick("machine", "pole_pairs", "R_s", "R_r", "L_m", "L_ls", "L_lr"),
     "tune": {
         # uncertainty set (J_load range: analysis.ratio_min .. analysis.ratio_max)
         "ratio_points": _int(5, "J_load ratio grid of the search (the verification uses "
@@ -284,6 +209,11 @@ SCHEMA: dict[str, dict[str, Field]] = {
                           lo=0.0, hi=1.0, hi_open=True),
         "N1_extra_max": _int(3, "search N1 = max(d, 1) .. max(d, 1) + N1_extra_max", 0, 1000,
                              "samples"),
+        "prefilter_hz_min": pos(2.0, "GPC reference prefilter: smallest searched corner",
+                                "Hz"),
+        "prefilter_hz_max": nonneg(100.0, "GPC reference prefilter: largest searched corner "
+                                   "(a quarter of the coordinate is 'none'; 0: not "
+                                   "searched)", "Hz"),
         "pi_samples": _int(1024, "Sobol points of the PI search (gains and filters)", 1,
                            10_000_000),
         "pi_refine_budget": _int(150, "candidates of the PI refinement", 0, 1_000_000),
@@ -368,82 +298,13 @@ SCHEMA: dict[str, dict[str, Field]] = {
 # ---- validation ------------------------------------------------------------------------------
 
 
-def _fail(key: str, value: Any, f: Field) -> ConfigError:
-    return ConfigError(f"{key} = {value!r} is invalid: allowed {f.allowed()}")
-
-
-def _is_number(v: Any) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool)
-
-
-def _check_range(key: str, v: float, f: Field) -> None:
-    ok = math.isfinite(v)
-    if ok and f.lo is not None:
-        ok = v > f.lo if f.lo_open else v >= f.lo
-    if ok and f.hi is not None:
-        ok = v < f.hi if f.hi_open else v <= f.hi
-    if not ok:
-        raise _fail(key, v, f)
-
-
 def check_value(key: str, value: Any, f: Field) -> Any:
-    """Validate and normalise one value; raise :class:`ConfigError` naming ``key``."""
-    if value is None:
-        if f.optional:
-            return None
-        raise _fail(key, value, f)
-    if f.kind == "float":
-        if not _is_number(value):
-            raise _fail(key, value, f)
-        _check_range(key, float(value), f)
-        return float(value)
-    if f.kind == "int":
-        if isinstance(value, float) and value.is_integer():
-            value = int(value)
-        if not isinstance(value, int) or isinstance(value, bool):
-            raise _fail(key, value, f)
-        _check_range(key, value, f)
-        return value
-    if f.kind == "str":
-        if not isinstance(value, str) or (f.choices and value not in f.choices):
-            raise _fail(key, value, f)
-        return value
-    if f.kind == "bool":
-        if not isinstance(value, bool):
-            raise _fail(key, value, f)
-        return value
-    if f.kind == "floats":
-        vals = value if isinstance(value, list) else [value]
-        if not vals or not all(_is_number(v) for v in vals):
-            raise _fail(key, value, f)
-        for v in vals:
-            _check_range(key, float(v), f)
-        out = [float(v) for v in vals]
-        return out if isinstance(value, list) else out[0]
-    if f.kind == "polynomial":
-        if not isinstance(value, list) or not value or not all(_is_number(v) for v in value):
-            raise _fail(key, value, f)
-        if not all(math.isfinite(v) for v in value):
-            raise _fail(key, value, f)
-        return [float(v) for v in value]
-    if f.kind == "pairs":
-        return _check_pairs(key, value, f)
-    raise AssertionError(f"unknown field kind {f.kind}")  # schema bug, not user input
-
-
-def _check_pairs(key: str, value: Any, f: Field) -> list[list[float]]:
-    if not isinstance(value, list) or len(value) < f.min_items:
-        raise _fail(key, value, f)
-    out: list[list[float]] = []
-    last = -math.inf
-    for item in value:
-        if (not isinstance(item, list) or len(item) != 2
-                or not all(_is_number(v) and math.isfinite(v) for v in item)
-                or item[0] < 0 or item[0] < last):
-            raise _fail(key, value, f)
-        last = item[0]
-        out.append([float(item[0]), float(item[1])])
-    return out
+    """Validate and normalise one value (:func:`gpcdrive.schema.check_value`); raise
+    :class:`ConfigError` naming ``key``, the value and the allowed range."""
+    try:
+        return _check_value(key, value, f)
+    except ParameterError as e:
+        raise ConfigError(str(e)) from None
 
 
 def _suggest(word: str, options: Iterable[str]) -> str:
@@ -498,8 +359,9 @@ def _cross_checks(c: dict[str, dict[str, Any]]) -> None:
     for key, name in (("steps", "reference"), ("load_steps", "load")):
         for t, _ in s[key]:
             if t > s["t_end"]:
-                raise ConfigError(f"sim.{key} = {s[key]!r} is invalid: a {name} step at "
-                                  f"t = {t} s lies after sim.t_end = {s['t_end']} s")
+                raise ConfigError(f"sim.{key} = {s[key]!r} is invalid: allowed {name} steps "
+                                  f"at t <= sim.t_end = {s['t_end']} s (a {name} step at "
+                                  f"t = {t} s lies after sim.t_end)")  # == Scenario's
     a = c["analysis"]
     if a["ratio_min"] >= a["ratio_max"]:
         raise ConfigError(f"analysis.ratio_min = {a['ratio_min']} is invalid: allowed a "
@@ -672,24 +534,20 @@ class Config:
             p["friction_viscous_drive_Nms"], p["friction_coulomb_load_Nm"],
             p["friction_viscous_load_Nms"]).with_load_ratio(self["sim"]["J_load_ratio"])
 
-    def machine(self):  # -> InductionMachineParams (lazy: numba)
-        """:class:`~gpcdrive.plant.induction.InductionMachineParams` of ``[machine]``."""
-        from gpcdrive.plant.induction import InductionMachineParams  # noqa: PLC0415  (numba)
-
+    def machine(self) -> InductionMachineParams:
+        """:class:`~gpcdrive.plant.machine.InductionMachineParams` of ``[machine]``."""
         m = self["machine"]
         return InductionMachineParams(m["pole_pairs"], m["R_s"], m["R_r"], m["L_m"], m["L_ls"],
                                       m["L_lr"])
 
-    def foc_drive(self):  # -> FOCDrive (lazy: numba)
-        """:class:`~gpcdrive.sim.foc_sim.FOCDrive` of ``[drive]``, ``[machine]`` and
+    def foc_drive(self) -> FOCDrive:
+        """:class:`~gpcdrive.sim.drive.FOCDrive` of ``[drive]``, ``[machine]`` and
         :meth:`mechanics`."""
-        from gpcdrive.sim.foc_sim import FOCDrive  # noqa: PLC0415  (numba kernels)
-
         d = self["drive"]
         keys = [k for k in FOCDrive.__dataclass_fields__ if k not in ("mechanics", "machine")]
         return FOCDrive(self.mechanics(), self.machine(), **{k: d[k] for k in keys})
 
-    def simulated_plant(self):  # -> NonlinearTwoMass | FOCDrive
+    def simulated_plant(self) -> NonlinearTwoMass | FOCDrive:
         """The plant object ``sim.drive`` selects: :meth:`mechanics` or :meth:`foc_drive`."""
         return self.foc_drive() if self["sim"]["drive"] == "foc" else self.mechanics()
 

@@ -14,7 +14,8 @@ so a range is written once and both paths report it with one message format::
 
     <section.key> = <value> is invalid: allowed <range>
 
-This module sits at the bottom of the package (it imports only :mod:`gpcdrive.errors`).
+This module sits at the bottom of the package (it imports only numpy and
+:mod:`gpcdrive.errors`).
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
 
 from gpcdrive.errors import ParameterError
 
@@ -39,7 +42,8 @@ class Field:
     Parameters
     ----------
     kind : str
-        ``float``, ``int``, ``str``, ``bool``, ``floats`` (number or list of numbers),
+        ``float``, ``int``, ``str`` (one of ``choices``, or free text without choices),
+        ``bool``, ``floats`` (number or list of numbers),
         ``polynomial`` (list of numbers), ``pairs`` (list of [t, value] pairs).
     default : object
         Default value (the configuration's default; ``None`` for optional keys).
@@ -82,6 +86,8 @@ class Field:
     def allowed(self) -> str:
         """Human-readable allowed range."""
         if self.kind == "str":
+            if not self.choices:  # free text
+                return "a string"
             return "one of " + ", ".join(repr(c) for c in self.choices)
         if self.kind == "bool":
             return "true or false"
@@ -153,7 +159,7 @@ def check_value(key: str, value: Any, f: Field) -> Any:
     if f.kind == "float":
         if not _is_number(value):
             raise f.fail(value, key)
-        _check_range(key, float(value), f, value)
+        _check_range(key, float(value), f, float(value))
         return float(value)
     if f.kind == "int":
         if isinstance(value, float) and value.is_integer():
@@ -163,7 +169,7 @@ def check_value(key: str, value: Any, f: Field) -> Any:
         _check_range(key, value, f, value)
         return value
     if f.kind == "str":
-        if not isinstance(value, str) or value not in f.choices:
+        if not isinstance(value, str) or (f.choices and value not in f.choices):
             raise f.fail(value, key)
         return value
     if f.kind == "bool":
@@ -241,9 +247,14 @@ def fields_of(cls: Any) -> dict[str, tuple[str, Field]]:
 
 
 def to_config_value(v: Any) -> Any:
-    """A field value in configuration (TOML) form: tuples become lists, recursively."""
+    """A field value in configuration (TOML) form: tuples and arrays become lists
+    (recursively), numpy scalars Python numbers."""
+    if isinstance(v, np.ndarray):
+        return to_config_value(v.tolist())
     if isinstance(v, tuple | list):
         return [to_config_value(x) for x in v]
+    if isinstance(v, np.generic):
+        return v.item()
     return v
 
 

@@ -30,6 +30,7 @@ from gpcdrive import poly
 from gpcdrive.design.rst import RST
 from gpcdrive.errors import ParameterError, UnstableDesignWarning
 from gpcdrive.plant.discrete import DiscreteModel
+from gpcdrive.schema import check_fields, param
 from gpcdrive.validate import check_int, check_positive
 
 MAX_HORIZON = 1_000_000
@@ -129,25 +130,38 @@ class GPCSettings:
         Signal scaling the weights refer to (default SI).
     """
 
-    N_p: int = 600
-    N_u: int = 1
-    lam: float | tuple[float, ...] = 20.0
-    delta: float | tuple[float, ...] = 0.4
-    tau: float = 0.97
-    T_order: int = 2
-    T: tuple[float, ...] | None = None
-    N1: int | None = None
-    N2: int | None = None
+    N_p: int = param(600, "int", "prediction horizon N_p", "samples", key="gpc.Np", lo=1,
+                     hi=MAX_HORIZON)
+    N_u: int = param(1, "int", "control horizon N_u (1 <= Nu <= N2 - N1 + 1)", "samples",
+                     key="gpc.Nu", lo=1, hi=MAX_HORIZON)
+    lam: float | tuple[float, ...] = param(20.0, "floats", "control weighting lambda (scalar "
+                                           "or Nu values)", "(scaled u)^-2", key="gpc.lam",
+                                           lo=0.0, lo_open=True)
+    delta: float | tuple[float, ...] = param(0.4, "floats", "command weighting delta (scalar "
+                                             "or N2-N1+1 values)", "(scaled y)^-2",
+                                             key="gpc.delta", lo=0.0)
+    tau: float = param(0.97, "float", "T-filter root of eq. (19)", key="gpc.tau", lo=0.0,
+                       hi=1.0, hi_open=True)
+    T_order: int = param(2, "int", "T-filter order n of eq. (19)", key="gpc.T_order", lo=0,
+                         hi=20)
+    T: tuple[float, ...] | None = param(None, "polynomial", "explicit monic stable T(z^-1) "
+                                        "coefficients (overrides tau, T_order)", key="gpc.T",
+                                        optional=True)
+    N1: int | None = param(None, "int", "minimum cost horizon (default max(d, 1), eq. 12)",
+                           "samples", key="gpc.N1", lo=1, hi=MAX_HORIZON, optional=True)
+    N2: int | None = param(None, "int", "maximum cost horizon (default Np, eq. 13)", "samples",
+                           key="gpc.N2", lo=1, hi=MAX_HORIZON, optional=True)
     scaling: Scaling = field(default_factory=Scaling)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "N_p", check_int("gpc.Np", self.N_p, 1, MAX_HORIZON))
+        # static ranges from the field declarations; lam/delta (length-dependent), tau and
+        # T_order (only used without an explicit T) are checked where they are used
+        check_fields(self, only=("N_p", "N_u"))
         if self.N1 is not None:
             object.__setattr__(self, "N1", check_int("gpc.N1", self.N1, 1, self.N_p))
         if self.N2 is not None:
             lo = self.N1 if self.N1 is not None else 1
             object.__setattr__(self, "N2", check_int("gpc.N2", self.N2, lo, self.N_p))
-        object.__setattr__(self, "N_u", check_int("gpc.Nu", self.N_u, 1, MAX_HORIZON))
         if self.T is None:
             Tp = t_filter(self.tau, self.T_order)
         else:

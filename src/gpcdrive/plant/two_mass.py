@@ -12,7 +12,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from gpcdrive.validate import check_nonnegative, check_positive
+from gpcdrive.schema import MISSING, check_fields, param
+from gpcdrive.validate import check_positive
 
 
 @dataclass(frozen=True)
@@ -33,16 +34,20 @@ class TwoMassParams:
         Torque per unit of the q-current reference (Nm/A).
     """
 
-    J_drive: float
-    J_load: float
-    c_T: float
-    d_T: float
-    k_T: float = 1.0
+    J_drive: float = param(MISSING, "float", "motor-side inertia incl. clutch", "kg m^2",
+                           key="plant.J_drive", lo=0.0, lo_open=True)
+    J_load: float = param(MISSING, "float", "load-side inertia incl. torque sensor and flywheel",
+                          "kg m^2", key="plant.J_load", lo=0.0, lo_open=True)
+    c_T: float = param(MISSING, "float", "shaft stiffness (Table III prints 17000, a misprint: "
+                       "1700 gives the measured 40.3 Hz)", "Nm/rad", key="plant.c_T", lo=0.0,
+                       lo_open=True)
+    d_T: float = param(MISSING, "float", "internal shaft damping", "Nm s/rad", key="plant.d_T",
+                       lo=0.0)
+    k_T: float = param(1.0, "float", "torque per A of i_sq* (assumed: 1.5 p (Lm/Lr) Psi_R = "
+                       "1.5*2*0.95*0.6)", "Nm/A", key="plant.k_T", lo=0.0, lo_open=True)
 
     def __post_init__(self) -> None:
-        for name in ("J_drive", "J_load", "c_T", "k_T"):
-            object.__setattr__(self, name, check_positive(f"plant.{name}", getattr(self, name)))
-        object.__setattr__(self, "d_T", check_nonnegative("plant.d_T", self.d_T))
+        check_fields(self)
 
     # ---- alternate constructors -------------------------------------------------------
     @classmethod

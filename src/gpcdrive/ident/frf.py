@@ -56,6 +56,8 @@ class FRFEstimate:
         ``"periodic"`` or ``"welch"``.
     resolution_hz : float
         Bin spacing (Hz).
+    var_log : ndarray
+        Variance of ln|G| and of the phase (rad²) per bin (see :func:`estimate_frf`).
     """
 
     f_hz: np.ndarray
@@ -66,12 +68,28 @@ class FRFEstimate:
     n_avg: int
     method: str
     resolution_hz: float
+    var_log: np.ndarray | None = None
 
     def log_variance(self) -> np.ndarray:
-        """Variance of ln|G| (and of the phase, rad²) per bin: (1 - γ²) / (2 n γ²)
-        (Bendat & Piersol), γ² capped to [1e-6, 1 - 1e-9]."""
+        """Variance of ln|G| (and of the phase, rad²) per bin: :attr:`var_log`, or from the
+        coherence (1 - γ²) / (2 n γ²) (Bendat & Piersol), γ² capped to [1e-6, 1 - 1e-9]."""
+        if self.var_log is not None:
+            return self.var_log
         g = np.clip(self.coherence, 1e-6, 1 - 1e-9)
         return (1 - g) / (2 * self.n_avg * g)
+
+
+SMOOTH_BINS = 9
+"""Running-mean width (bins) of the noise-spectrum estimate behind the fit weights."""
+
+
+def smooth(x: np.ndarray, k: int = SMOOTH_BINS) -> np.ndarray:
+    """Running mean over k neighbouring entries (shorter windows at the ends)."""
+    if x.size == 0:
+        return x
+    k = max(1, min(k, x.size))
+    c = np.convolve(x, np.ones(k), "same")
+    return c / np.convolve(np.ones_like(x), np.ones(k), "same")
 
 
 def detect_period(r: np.ndarray) -> int | None:
@@ -111,7 +129,13 @@ def detect_period(r: np.ndarray) -> int | None:
 def _periodic(r, i, w, fs, P, periods):
     seg = np.stack([np.stack([s[k * P:(k + 1) * P] for k in periods]) for s in (r, i, w)])
     R, I, W = np.fft.rfft(seg, axis=-1)
-    S = {"rr": np.mean(np.abs(R) ** 2, 0), "ww": np.mean(np.abs(W) ** 2, 0),
+    # noise of w_M per bin: scatter of W_p - G I_p over the periods (G = mean W / mean I)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        G = np.mean(W, 0) / np.mean(I, 0)
+    G = np.nan_to_num(G)
+    V = np.sum(np.abs(W - G[None, :] * I) ** 2, 0) / max(len(periods) - 1, 1)
+    S = {"noise_w": V, "W_mean": np.mean(W, 0), "rr": np.mean(np.abs(R) ** 2, 0),
+         "ww": np.mean(np.abs(W) ** 2, 0),
          "ii": np.mean(np.abs(I) ** 2, 0), "rw": np.mean(np.conj(R) * W, 0),
          "ri": np.mean(np.conj(R) * I, 0), "iw": np.mean(np.conj(I) * W, 0)}
     return np.fft.rfftfreq(P, 1 / fs), S, len(periods)
@@ -183,9 +207,16 @@ def estimate_frf(r: np.ndarray, i: np.ndarray, w: np.ndarray, fs: float,
     f = f[keep]
     S = {k: v[keep] for k, v in S.items()}
     with np.errstate(divide="ignore", invalid="ignore"):
-        coh = np.abs(S["rw"]) ** 2 / (S["rr"] * S["ww"])
+        coh = np.nan_to_num(np.clip(np.abs(S["rw"]) ** 2 / (S["rr"] * S["ww"]), 0, 1))
         coh_ri = np.abs(S["ri"]) ** 2 / (S["rr"] * S["ii"])
         G_naive = S["iw"] / S["ii"]
-    return FRFEstimate(f, S["rw"] / S["ri"], np.nan_to_num(np.clip(coh, 0, 1)),
-                       np.nan_to_num(np.clip(coh_ri, 0, 1)), G_naive, int(n_avg), method,
-                       float(res))
+        if method == "periodic":
+            # var(mean W) = V / n; relative to |mean W|², split evenly into ln|G| and phase
+            var = smooth(S["noise_w"]) / (2 * n_avg * np.abs(S["W_mean"]) ** 2)
+        else:
+            g = np.clip(coh, 1e-6, 1 - 1e-9)
+            var = smooth((1 - g) / g) / (2 * n_avg)
+    var = np.where(np.isfinite(var) & (var > 0), var, np.inf)
+    var = np.maximum(var, 1e-16)
+    return FRFEstimate(f, S["rw"] / S["ri"], coh, np.nan_to_num(np.clip(coh_ri, 0, 1)),
+                       G_naive, int(n_avg), method, float(res), var)

@@ -58,17 +58,26 @@ def zoh_frf(plant: TwoMassParams, f_hz: np.ndarray, Ts: float, delay_s: float = 
     1.0
     """
     Ac, Bc, Cc, _ = plant.state_space()
-    n = Ac.shape[0]
-    M = np.zeros((n + 1, n + 1))
-    M[:n, :n] = Ac
-    M[:n, n:] = Bc
-    E = expm(M * Ts)
-    Phi, Gam = E[:n, :n], E[:n, n]
     f = np.asarray(f_hz, dtype=float)
     z = np.exp(2j * np.pi * f * Ts)
-    mats = z[:, None, None] * np.eye(n) - Phi[None, :, :]
-    x = np.linalg.solve(mats, np.broadcast_to(Gam.astype(complex), (f.size, n))[..., None])
-    H = (Cc[0] @ x[..., 0].T)
+    lam, V = np.linalg.eig(Ac)
+    if np.linalg.cond(V) < 1e8:
+        # modal form: H(z) = sum_i res_i (e^{l_i Ts} - 1)/l_i / (z - e^{l_i Ts}), exact ZOH
+        res = (Cc @ V)[0] * np.linalg.solve(V, Bc)[:, 0]
+        e = np.exp(lam * Ts)
+        small = np.abs(lam * Ts) < 1e-8
+        g = np.where(small, Ts * (1 + 0.5 * lam * Ts), (e - 1) / np.where(small, 1, lam))
+        H = np.sum((res * g)[None, :] / (z[:, None] - e[None, :]), axis=1)
+    else:  # (nearly) repeated eigenvalues: matrix exponential and a solve per frequency
+        n = Ac.shape[0]
+        M = np.zeros((n + 1, n + 1))
+        M[:n, :n] = Ac
+        M[:n, n:] = Bc
+        E = expm(M * Ts)
+        Phi, Gam = E[:n, :n], E[:n, n]
+        mats = z[:, None, None] * np.eye(n) - Phi[None, :, :]
+        x = np.linalg.solve(mats, np.broadcast_to(Gam.astype(complex), (f.size, n))[..., None])
+        H = Cc[0] @ x[..., 0].T
     return H * np.exp(-2j * np.pi * f * delay_s)
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from tooling import require_tools
 
 from gpcdrive import __version__, config
 from gpcdrive.cli.codegen import codegen, codegen_args
@@ -36,7 +37,13 @@ from gpcdrive.codegen.verify import (
 )
 from gpcdrive.errors import ParameterError
 
-needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler `cc` on PATH: C tests skipped")
+
+@pytest.fixture()
+def _need_cc() -> None:
+    require_tools("cc")  # CI=true: a missing compiler fails; locally: skip with the reason
+
+
+needs_cc = pytest.mark.usefixtures("_need_cc")
 
 I_MAX = 8.0
 DESIGNS = {
@@ -62,8 +69,7 @@ def _config(name: str) -> config.Config:
 
 @pytest.fixture(scope="module")
 def exes(tmp_path_factory) -> dict[tuple[str, str], Path]:
-    if CC is None:
-        pytest.skip("no C compiler `cc` on PATH: C tests skipped")
+    require_tools("cc")
     out = {}
     for name in DESIGNS:
         for real in ("double", "float"):

@@ -134,7 +134,8 @@ def _cortex_m4(c: Config, args: dict[str, Any], P: str, out: Path) -> dict[str, 
                   "ctl_text_bytes": r.ctl_text_bytes, "step_fn_bytes": r.step_fn_bytes,
                   "insns_per_step_max": max(ins) if ins else None,
                   "insns_per_step_min": min(ins) if ins else None,
-                  "counted_steps": len(ins), "machine": "mps2-an386 (QEMU)"}
+                  "step_fn_insns_static": r.step_fn_insns_static,
+              "counted_steps": len(ins), "machine": "mps2-an386 (QEMU)"}
         files.append(str(ws.write("cortex_m4.json", json.dumps(report, indent=2) + "\n")))
     report["files"] = files
     return report

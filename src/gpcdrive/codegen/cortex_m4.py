@@ -40,11 +40,12 @@ from gpcdrive.plant.two_mass import TwoMassParams
 ARM_CC = "arm-none-eabi-gcc"
 ARM_SIZE = "arm-none-eabi-size"
 ARM_NM = "arm-none-eabi-nm"
+ARM_OBJDUMP = "arm-none-eabi-objdump"
 QEMU = "qemu-system-arm"
 MACHINE = "mps2-an386"
 M4_FLAGS = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"]
 COMMON_FLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror"]
-TOOLS = (ARM_CC, ARM_SIZE, ARM_NM, QEMU)
+TOOLS = (ARM_CC, ARM_SIZE, ARM_NM, ARM_OBJDUMP, QEMU)
 
 LINKER_SCRIPT = """\
 /* mps2-an386 (QEMU): 4 MB code SSRAM at 0x00000000, 4 MB data SSRAM at 0x20000000 */
@@ -234,6 +235,7 @@ class M4Result:
     host_lines: list[str]
     ctl_text_bytes: int
     step_fn_bytes: int
+    step_fn_insns_static: int
     insns_per_step: list[int] = field(default_factory=list)
     elf: Path | None = None
 
@@ -270,8 +272,8 @@ def build_and_run(design: GPCDesign | RST, y: np.ndarray, w: np.ndarray, *, y0: 
                   u0: float = 0.0, i_max_A: float = 8.0, w_max_rad_s: float = Y_MAX_DEFAULT,
                   prefix: str = "gpc", plant: TwoMassParams | None = None,
                   directory: Path | None = None, count_steps: int = 0,
-                  host_cc: str | None = None,
-                  info: Mapping[str, str] | None = None) -> M4Result:
+                  host_cc: str | None = None, info: Mapping[str, str] | None = None,
+                  target_flags: tuple[str, ...] = ()) -> M4Result:
     """Cross-compile the float controller with a harness replaying ``y``, ``w``; run it in QEMU
     and the same harness on the host; measure size and instructions per step.
 
@@ -299,6 +301,9 @@ def build_and_run(design: GPCDesign | RST, y: np.ndarray, w: np.ndarray, *, y0: 
         Host C compiler (default ``cc``).
     info : mapping, optional
         Comment-header lines of the C code.
+    target_flags : tuple of str
+        Extra flags for the target compiler only (e.g. to show that ``-ffp-contract=fast``
+        breaks the bit identity).
 
     Returns
     -------
@@ -324,16 +329,17 @@ def build_and_run(design: GPCDesign | RST, y: np.ndarray, w: np.ndarray, *, y0: 
     if directory is None:
         with tempfile.TemporaryDirectory(prefix="gpcdrive-m4-") as tmp:
             return _build_and_run(code, Path(tmp), y, w, y0, u0, i_max_A, count_steps,
-                                  host_cc, keep=False)
+                                  host_cc, target_flags, keep=False)
     return _build_and_run(code, Path(directory), y, w, y0, u0, i_max_A, count_steps, host_cc,
-                          keep=True)
+                          target_flags, keep=True)
 
 
 def _build_and_run(code: CCode, d: Path, y: np.ndarray, w: np.ndarray, y0: float, u0: float,
-                   i_max: float, count_steps: int, host_cc: str, keep: bool) -> M4Result:
+                   i_max: float, count_steps: int, host_cc: str, target_flags: tuple[str, ...],
+                   keep: bool) -> M4Result:
     P = code.prefix
     write_sources(code, d, y, w, y0, u0, i_max)
-    arm = [ARM_CC, *M4_FLAGS, *COMMON_FLAGS]
+    arm = [ARM_CC, *M4_FLAGS, *COMMON_FLAGS, *target_flags]
     _run([*arm, "-c", str(d / code.source_name), "-o", str(d / "ctl.o")])
     elf = d / "harness.elf"
     _run([*arm, "--specs=rdimon.specs", "-nostartfiles", "-T", str(d / "mps2_an386.ld"),
@@ -357,11 +363,16 @@ def _build_and_run(code: CCode, d: Path, y: np.ndarray, w: np.ndarray, y0: float
         elif len(parts) == 3:
             syms[parts[2]] = (int(parts[0], 16), 0)
     step_size = syms[f"{P}_step_real"][1]
+    dis = _run([ARM_OBJDUMP, "-d", "--no-show-raw-insn", f"--disassemble={P}_step_real",
+                str(elf)]).stdout
+    body = dis.split(f"<{P}_step_real>:", 1)[1]
+    n_static = sum(1 for ln in body.splitlines() if ln.strip() and ":" in ln.split("\t")[0])
     counts: list[int] = []
     if count_steps > 0:
         counts = _count_instructions(code, d, y[:count_steps], w[:count_steps], y0, u0, i_max,
                                      arm, qemu)
-    return M4Result(target, host_lines, ctl_bytes, step_size, counts, elf if keep else None)
+    return M4Result(target, host_lines, ctl_bytes, step_size, n_static, counts,
+                    elf if keep else None)
 
 
 def _count_instructions(code: CCode, d: Path, y: np.ndarray, w: np.ndarray, y0: float,

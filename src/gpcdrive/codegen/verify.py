@@ -205,7 +205,7 @@ def plant_commands(model: DiscreteModel, y0: float, w: np.ndarray, noise: np.nda
                                                                          strict=True)]
 
 
-def _plant_output(A: list[float], num: list[float], yh: list[float], uh: list[float]) -> float:
+def plant_output(A: list[float], num: list[float], yh: list[float], uh: list[float]) -> float:
     """y(t) of the harness's plant ``A y = num u`` from the histories (newest first), with
     the same operations in the same order as the C harness (so the results agree bitwise)."""
     y = 0.0
@@ -225,7 +225,7 @@ def python_closed_loop(rst: RST, i_max: float, model: DiscreteModel, y0: float,
     ctl = RSTController(rst, u_max=i_max, y0=y0, u0=0.0, y_max=y_max)
     out = np.empty((w.size, 2))
     for t in range(w.size):
-        y = _plant_output(A, num, yh, uh)
+        y = plant_output(A, num, yh, uh)
         u = ctl.step(y + float(noise[t]), float(w[t]))
         yh = [y] + yh[:-1]
         uh = [u + float(dist[t])] + uh[:-1]
@@ -291,7 +291,7 @@ def float_error_bound(rst: RST, i_max: float, model: DiscreteModel, y0: float, w
     dv_max = 0.0
     a_max = 0.0
     for t in range(w.size):
-        y = _plant_output(A, num, yh, uh)
+        y = plant_output(A, num, yh, uh)
         s = ctl.state
         sv = k.RST_HIST
         sa, sy = sv + nt, sv + nt + nG
@@ -353,7 +353,7 @@ def float32_closed_loop(rst: RST, i_max: float, model: DiscreteModel, y0: float,
     hi, lo = F32(i_max), -F32(i_max)
     ymax = F32(y_max)
     for t in range(w.size):
-        y = _plant_output(A, num, yh, uh)
+        y = plant_output(A, num, yh, uh)
         with np.errstate(over="ignore", invalid="ignore"):
             ym, wt = F32(y + float(noise[t])), F32(w[t])
         if form == "increment" and not (abs(ym) <= ymax and abs(wt) <= ymax):

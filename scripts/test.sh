@@ -13,8 +13,10 @@ cd "$(dirname "$0")/.."
 # --- system packages: Debian name -> a command it provides -----------------------------------
 declare -A NEED=(
     [chromium]=chromium                       # browser tests of `gpcdrive app` (Playwright)
+    [gcc]=cc                                  # host C compiler: C, FMU and host-float tests
     [gcc-arm-none-eabi]=arm-none-eabi-gcc     # Cortex-M4F cross build of the generated C
-    [libnewlib-arm-none-eabi]=/usr/lib/arm-none-eabi/newlib/librdimon.a  # semihosting libc
+    # semihosting newlib of the multilib the Cortex-M4F build links (hard-float FPv4-SP)
+    [libnewlib-arm-none-eabi]=/usr/lib/arm-none-eabi/newlib/thumb/v7e-m+fp/hard/librdimon.a
     [qemu-system-arm]=qemu-system-arm         # runs the Cortex-M4F harness (mps2-an386)
 )
 missing=()

@@ -101,3 +101,24 @@ def test_worker_killed_mid_run_loses_no_result(dask_cluster):
     assert f"dask:{killed['address']}" not in survivors
     late = [c for c in run.chunk_log() if c["worker"] in survivors]
     assert late
+
+
+def _untimed(x):
+    """The tune JSON without its wall-clock figures."""
+    if isinstance(x, dict):
+        return {k: _untimed(v) for k, v in x.items()
+                if not (k.endswith("_s") and "time" in k) and k != "candidates_per_s"}
+    if isinstance(x, list):
+        return [_untimed(v) for v in x]
+    return x
+
+
+def test_tune_with_scheduler_finds_what_the_local_run_finds(dask_cluster):
+    small = ["--set", "tune.samples=4", "--set", "tune.refine_budget=0", "--set",
+             "tune.pi_samples=4", "--set", "tune.pi_refine_budget=0", "--set",
+             "tune.duel_budget=0", "--set", "tune.max_pareto=1", "--set",
+             "analysis.ratio_points=3", "--json"]
+    loc = CliRunner().invoke(cli, ["tune", *small, "--workers", "1"])
+    dsk = CliRunner().invoke(cli, ["tune", *small, "--scheduler", dask_cluster.address])
+    assert loc.exit_code == dsk.exit_code and loc.exit_code in (0, 1), loc.output + dsk.output
+    assert _untimed(json.loads(dsk.stdout)) == _untimed(json.loads(loc.stdout))

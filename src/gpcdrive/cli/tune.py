@@ -29,7 +29,9 @@ from gpcdrive.cli.common import (
     output_set,
     prepare_out_dir,
 )
+from gpcdrive.cli.execopts import scheduler_address
 from gpcdrive.errors import ConfigError
+from gpcdrive.exec import make_executor
 from gpcdrive.report import tune_report as tr
 from gpcdrive.tune.duel import comparison_runs, duel_sensitivities
 from gpcdrive.tune.duel import tune as run_tune
@@ -101,9 +103,13 @@ def _text(s: dict[str, Any]) -> str:
 @output_options
 @click.option("--workers", type=int, default=None, metavar="N",
               help="Worker processes (overrides tune.workers; 1: in this process).")
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Run the evaluations on the Dask cluster of this scheduler, e.g. "
+                   "tcp://10.0.0.5:8786 (default: [executor] scheduler, else local).")
 @handle_errors
 def tune(config_path: str | None, preset: str | None, overrides: tuple[str, ...],
-         as_json: bool, out_dir: str | None, quiet: bool, workers: int | None) -> None:
+         as_json: bool, out_dir: str | None, quiet: bool, workers: int | None,
+         scheduler: str | None) -> None:
     """Tune the GPC (Np, Nu, lambda(j), delta(j), full T, N1) and the PI (gains, feedback
     low-pass / notch, reference prefilter) on [tune]'s spec over the same plants; Pareto fronts
     of both over five figures; choose the GPC that dominates the PIs, else the front's knee."""
@@ -115,12 +121,17 @@ def tune(config_path: str | None, preset: str | None, overrides: tuple[str, ...]
     t = c["tune"]
     n_workers = workers if workers is not None else (t["workers"] or os.cpu_count() or 1)
     log = None if (quiet or as_json) else (lambda m: click.echo(m, err=True))
+    addr = scheduler_address(c, scheduler)
+    executor = make_executor(addr) if addr else None  # None: n_workers local processes
     s = run_tune(problem, n_samples=t["samples"], refine_budget=t["refine_budget"],
                  n_starts=t["refine_starts"], seed=t["seed"], workers=n_workers,
+                 executor=executor,
                  progress=not quiet and not as_json and sys.stderr.isatty(),
                  verify_points=c["analysis"]["ratio_points"], max_pareto=t["max_pareto"],
                  pi_samples=t["pi_samples"], pi_refine_budget=t["pi_refine_budget"],
                  duel_budget=t["duel_budget"], log=log)
+    if executor is not None:
+        executor.close()
     if out is not None:
         _write_outputs(out, s, problem, c)
     if as_json:

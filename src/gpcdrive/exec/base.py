@@ -10,6 +10,7 @@ arguments, so whichever executor ran it, the result is the same, bit for bit.
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import os
 import sys
 from abc import ABC, abstractmethod
@@ -40,10 +41,12 @@ def worker_id() -> str:
     return f"local:{os.getpid()}"
 
 
-class Executor(ABC):
+class Executor(cf.Executor, ABC):
     """Runs tasks somewhere; one interface for the local pool and Dask.
 
-    Subclasses implement :meth:`submit`, :meth:`as_completed`, :attr:`n_workers` and
+    A :class:`concurrent.futures.Executor` (``submit``, ``map``, ``shutdown``), so code
+    written for one (e.g. :func:`gpcdrive.tune.search.tune`) takes either. Subclasses
+    implement :meth:`submit`, :meth:`as_completed`, :meth:`wait_first`, :attr:`n_workers` and
     :meth:`close`; a local pool also :meth:`restart` (after a worker died).
     ``with make_executor(...) as ex:`` closes it at the end.
     """
@@ -58,8 +61,8 @@ class Executor(ABC):
         """Tasks that run at the same time."""
 
     @abstractmethod
-    def submit(self, fn: Callable[..., Any], /, *args: Any) -> Any:
-        """Start ``fn(*args)``; returns a future with ``.result()``."""
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Any:
+        """Start ``fn(*args, **kwargs)``; returns a future with ``.result()``."""
 
     @abstractmethod
     def as_completed(self, futures: Iterable[Any]) -> Iterator[Any]:
@@ -77,6 +80,10 @@ class Executor(ABC):
     def close(self) -> None:
         """Release the workers / the connection."""
 
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        """:meth:`close` (the :class:`concurrent.futures.Executor` name)."""
+        self.close()
+
     def describe(self) -> dict[str, Any]:
         """``{"kind", "workers"}`` (plus the scheduler address for Dask), for reports."""
         return {"kind": self.kind, "workers": self.n_workers}
@@ -84,5 +91,6 @@ class Executor(ABC):
     def __enter__(self) -> Executor:
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, *exc: object) -> bool:
         self.close()
+        return False

@@ -64,9 +64,9 @@ class DaskExecutor(Executor):
         """Addresses of the workers the scheduler knows."""
         return sorted(self.client.scheduler_info(n_workers=-1)["workers"])
 
-    def submit(self, fn: Callable[..., Any], /, *args: Any) -> Any:
-        """``client.submit(fn, *args)`` (not memoised by Dask: ``pure=False``)."""
-        return self.client.submit(fn, *args, pure=False)
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Any:
+        """``client.submit(fn, *args, **kwargs)`` (not memoised by Dask: ``pure=False``)."""
+        return self.client.submit(fn, *args, pure=False, **kwargs)
 
     def as_completed(self, futures: Iterable[Any]) -> Iterator[Any]:
         """:class:`distributed.as_completed` on this client's event loop."""

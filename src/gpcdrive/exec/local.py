@@ -109,16 +109,17 @@ class LocalExecutor(Executor):
                                                 initargs=(os.getpid(),))
         return self._pool
 
-    def submit(self, fn: Callable[..., Any], /, *args: Any) -> cf.Future:
-        """Start ``fn(*args)`` in a worker (inline with one worker: done on return)."""
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future:
+        """Start ``fn(*args, **kwargs)`` in a worker (inline with one worker: done on
+        return)."""
         if self._n == 1:
             fut: cf.Future = cf.Future()
             try:
-                fut.set_result(fn(*args))
+                fut.set_result(fn(*args, **kwargs))
             except Exception as e:  # delivered through the future, like a pool would
                 fut.set_exception(e)
             return fut
-        return self._get_pool().submit(fn, *args)
+        return self._get_pool().submit(fn, *args, **kwargs)
 
     def as_completed(self, futures: Iterable[Any]) -> Iterator[Any]:
         """:func:`concurrent.futures.as_completed`."""

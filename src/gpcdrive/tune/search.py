@@ -21,7 +21,7 @@ import math
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 from typing import Any
 
 import numpy as np
@@ -29,6 +29,7 @@ from scipy.stats import qmc
 from tqdm import tqdm
 
 from gpcdrive.errors import ParameterError
+from gpcdrive.exec import LocalExecutor
 from gpcdrive.tune.evaluate import TuneProblem, design_candidate, evaluate, objective, verify
 from gpcdrive.tune.spec import (
     CANDIDATE_DEFAULTS,
@@ -354,7 +355,7 @@ def search(problem: TuneProblem, n_samples: int = 1024, refine_budget: int = 120
     t0 = time.perf_counter()
     own = None
     if executor is None and (workers is None or workers > 1):
-        own = executor = ProcessPoolExecutor(max_workers=workers)
+        own = executor = LocalExecutor(workers)  # workers die with this process
     try:
         ev = Evaluator(problem, executor, batch_size=batch_size, progress=progress)
         coarse = sobol_candidates(problem.space, n_samples, seed) + [dict(c) for c in extra]
@@ -500,7 +501,7 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
     t0 = time.perf_counter()
     own = None
     if executor is None and (workers is None or workers > 1):
-        own = executor = ProcessPoolExecutor(max_workers=workers)
+        own = executor = LocalExecutor(workers)  # workers die with this process
     try:
         rec = search(problem, n_samples=n_samples, refine_budget=refine_budget,
                      n_starts=n_starts, seed=seed, executor=executor, progress=progress,

@@ -5,7 +5,7 @@
 1. **checks** (:class:`DataError`, exit 2): no excitation in r; i_sq* at the current limit (or
    clipped at a constant level) in more than :data:`SATURATION_MAX` of the samples; a record
    too short for the lowest frequency; r not correlated with w_M (mean coherence below
-   :data:`COHERENCE_UNCORRELATED`); too few usable frequency points. Warnings
+   :data:`COHERENCE_UNCORRELATED` + 1/n); too few usable frequency points. Warnings
    (:class:`IdentificationWarning`, also listed in the result) for a little saturation, a
    sampling rate other than ``control.fs`` and a low coherence around the fitted resonance;
 2. **split**: the last ``ident.validation_fraction`` of the record (whole periods) is kept for
@@ -51,7 +51,8 @@ from gpcdrive.plant.two_mass import TwoMassParams
 SATURATION_MAX = 0.01
 """Largest share of samples with i_sq* at its limit before the data are rejected."""
 COHERENCE_UNCORRELATED = 0.1
-"""Mean coherence r → w_M over the excited bins below which r is 'not correlated'."""
+"""r is 'not correlated' with w_M if the mean coherence over the excited bins is below this
+plus 1/n (the mean coherence estimate of two independent signals from n averages)."""
 MIN_POINTS = 8
 """Fewest frequency points a fit accepts."""
 RESONANCE_BAND = 0.15
@@ -369,10 +370,12 @@ def identify(data: ExperimentData, config: Config) -> IdentResult:
         frf = estimate_frf(data.r_A[:k], data.i_sq_ref_A[:k], data.w_M_rad_s[:k], data.fs,
                            nperseg=est_args["nperseg"])
     coh_mean = float(np.mean(frf.coherence)) if frf.f_hz.size else 0.0
-    if coh_mean < COHERENCE_UNCORRELATED:
+    coh_null = COHERENCE_UNCORRELATED + 1.0 / frf.n_avg
+    if coh_mean < coh_null:
         raise DataError(f"r_A is not correlated with w_M_rad_s: mean coherence {coh_mean:.3g}"
-                        f" over {frf.f_hz.size} excited bins, allowed >= "
-                        f"{COHERENCE_UNCORRELATED} (is the excitation reaching the drive?)")
+                        f" over {frf.f_hz.size} excited bins, allowed >= {coh_null:.3g} "
+                        f"({COHERENCE_UNCORRELATED} + 1/{frf.n_avg} averages; is the excitation"
+                        f" reaching the drive?)")
     f_lo = idc["f_min_hz"] if idc["f_min_hz"] is not None else 0.0
     f_hi = idc["f_max_hz"] if idc["f_max_hz"] is not None else 0.4 * data.fs
     band = (frf.f_hz >= f_lo * (1 - 1e-9)) & (frf.f_hz <= f_hi * (1 + 1e-9))

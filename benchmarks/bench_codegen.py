@@ -29,7 +29,8 @@ from _common import best_of, write
 from numba import njit
 
 from gpcdrive import config
-from gpcdrive.codegen import generate_from_config, verify
+from gpcdrive.cli.codegen import codegen_args
+from gpcdrive.codegen import generate_c, verify
 from gpcdrive.control import kernels as k
 from gpcdrive.control.rst import RSTController
 from gpcdrive.errors import UnstableDesignWarning
@@ -141,7 +142,8 @@ def float_accuracy(cc: str, work: Path) -> tuple[list[list[object]], dict[str, o
         c = config.load(overrides=[f"control.fs={fs}", f"gpc.Np={Np}"])
         rst = c.design().rst
         ref, bound = verify.float_error_bound(rst, 8.0, rst.model, 40.0, w, noise, dist)
-        exe = verify.build(generate_from_config(c, real="float"), work / f"acc_{fs}_{Np}", cc=cc)
+        exe = verify.build(generate_c(**codegen_args(c), real="float"), work / f"acc_{fs}_{Np}",
+                           cc=cc)
         got = np.array(verify.run(exe, verify.plant_commands(rst.model, 40.0, w, noise, dist)))
         inc = verify.float32_closed_loop(rst, 8.0, rst.model, 40.0, w, noise, dist, "increment")
         direct = verify.float32_closed_loop(rst, 8.0, rst.model, 40.0, w, noise, dist, "direct")
@@ -182,7 +184,7 @@ def main() -> None:
                 warnings.simplefilter("ignore", UnstableDesignWarning)  # reported as a column
                 designs[fs, Np] = c.design(warn_unstable=False)
                 for real in ("double", "float"):
-                    code = generate_from_config(c, real=real)
+                    code = generate_c(**codegen_args(c), real=real)
                     exes[fs, Np, real], sizes[fs, Np, real] = c_build(
                         cc, code, work / f"{fs}_{Np}_{real}")
         # all C variants interleaved, round-robin, best of `reps` rounds: the machine is shared

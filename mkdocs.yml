@@ -13,6 +13,7 @@ nav:
   - Induction-machine drive: foc.md
   - C code: codegen.md
   - Tuning: tuning.md
+  - Browser app: app.md
   - API reference:
       - Plant: api/plant.md
       - Design: api/design.md

@@ -10,17 +10,20 @@ Library calls only (the app is a client of the library like the CLI): the design
 from __future__ import annotations
 
 import base64
+import functools
 import time
 from typing import Any
 
 import numpy as np
 
 from gpcdrive import config as cfg
-from gpcdrive.analysis.robustness import resonant_pole_damping, varied_model, varied_plant
+from gpcdrive.analysis.robustness import resonant_pole_damping, varied_plant
 from gpcdrive.analysis.sensitivity import PAPER_NAMES, sensitivities
 from gpcdrive.codegen.c import generate_c
 from gpcdrive.codegen.from_config import codegen_args
 from gpcdrive.config import Config
+from gpcdrive.plant.discrete import DiscreteModel, discretize
+from gpcdrive.plant.two_mass import TwoMassParams
 from gpcdrive.studies.summary import design_summary
 
 BODE_POINTS = 400
@@ -59,8 +62,10 @@ def _series(a: np.ndarray) -> str:
 
 
 def _step_view(r: Any) -> dict[str, Any]:
-    return {name: _series(getattr(r, name))
-            for name in ("t", "w_ref", "w_drive", "w_load", "M_shaft", "i_sq_ref")}
+    out: dict[str, Any] = {name: _series(getattr(r, name))
+                           for name in ("w_ref", "w_drive", "w_load", "M_shaft", "i_sq_ref")}
+    out.update(t0=float(r.t[0]), Ts=float(r.Ts), n=int(r.n))  # t_k = t0 + k Ts
+    return out
 
 
 def _pairs(z: np.ndarray) -> list[list[float]]:
@@ -71,6 +76,13 @@ def _pairs(z: np.ndarray) -> list[list[float]]:
 
 def _finite_or_none(x: float) -> float | None:
     return float(x) if np.isfinite(x) else None
+
+
+@functools.lru_cache(maxsize=256)
+def _real_model(plant: TwoMassParams, Ts: float, d: int, ratio: float) -> DiscreteModel:
+    """The real plant's model with ``J_load`` times ``ratio`` (= ``varied_model`` of the
+    robustness module; cached: while only the controller changes, the plants stay)."""
+    return discretize(varied_plant(plant, "J_load", ratio), Ts, d)
 
 
 def pole_band(c: Config, d: Any) -> dict[str, Any]:
@@ -88,7 +100,8 @@ def pole_band(c: Config, d: Any) -> dict[str, Any]:
     a = c["analysis"]
     plant = c.plant()
     ratios = np.linspace(a["ratio_min"], a["ratio_max"], a["ratio_points"])
-    sets = [d.rst.poles(varied_model(d, plant, "J_load", r)) for r in ratios]
+    m = d.rst.model
+    sets = [d.rst.poles(_real_model(plant, m.Ts, m.d, float(r))) for r in ratios]
     mags = np.array([np.max(np.abs(p)) for p in sets])
     zeta = np.array([resonant_pole_damping(p, d.Ts, varied_plant(plant, "J_load", r)
                                            .resonance_hz).zeta
@@ -99,7 +112,8 @@ def pole_band(c: Config, d: Any) -> dict[str, Any]:
         "max_pole_magnitude_over_set": _finite_or_none(np.max(mags)),
         "stable_over_set": bool(np.all(mags < 1.0)),
         "min_damping_over_set": _finite_or_none(np.min(zeta)),
-        "sim_ratio": r_sim, "sim": _pairs(d.rst.poles(varied_model(d, plant, "J_load", r_sim))),
+        "sim_ratio": r_sim,
+        "sim": _pairs(d.rst.poles(_real_model(plant, m.Ts, m.d, float(r_sim)))),
     }
 
 
@@ -172,7 +186,7 @@ def views(c: Config, pi_overlay: bool = False) -> dict[str, Any]:
         "design": summary,
         "figures": figures,
         "step": step,
-        "poles": {"nominal": _pairs(d.rst.poles()), **band},
+        "poles": {"nominal": summary["closed_loop_poles"], **band},
         "bode": bode,
         "server_ms": (time.perf_counter() - t0) * 1e3,
     }

@@ -27,6 +27,7 @@
     return Number(v).toPrecision(digits || 4).replace(/(\.\d*?)0+(e|$)/, "$1$2")
       .replace(/\.(e|$)/, "$1");
   }
+  function pct(x) { return x === null || x === undefined ? "–" : x.toFixed(2) + " %"; }
   function toText(v, kind) {
     if (v === null || v === undefined) return "";
     if (Array.isArray(v)) return JSON.stringify(v);
@@ -117,7 +118,7 @@
       changed();
     });
     const unit = document.createElement("div"); unit.className = "unit";
-    unit.textContent = (spec.unit ? "[" + spec.unit + "]  " : "") + spec.allowed;
+    unit.textContent = spec.allowed + " · " + spec.doc;
     unit.title = spec.doc;
     row.appendChild(unit);
     spec.box = box; spec.sliderEl = slider; spec.row = row;
@@ -206,6 +207,12 @@
     return new Float32Array(bytes.buffer);
   }
 
+  function times(s) {
+    const t = new Float32Array(s.n);
+    for (let k = 0; k < s.n; k++) t[k] = s.t0 + k * s.Ts;
+    return t;
+  }
+
   let charts = null;
   function makeCharts() {
     const Ch = window.GpcPlot.Chart;
@@ -243,7 +250,7 @@
       "unstable somewhere in the set";
     setFig("f-zeta", f.min_damping_over_set === null ? "–" : f.min_damping_over_set.toFixed(4),
       f.min_damping_over_set !== null && f.min_damping_over_set <= 0 ? "bad" : null);
-    setFig("f-os", f.overshoot_pct === null ? "–" : fmtNum(f.overshoot_pct, 3) + " %");
+    setFig("f-os", pct(f.overshoot_pct));
     setFig("f-ts", f.settling_time_s === null ? "not settled" :
       fmtNum(f.settling_time_s * 1e3, 4) + " ms", f.settling_time_s === null ? "bad" : null);
     setFig("f-ms", f.peak_shaft_torque_Nm === null ? "–" : fmtNum(f.peak_shaft_torque_Nm, 4) +
@@ -251,13 +258,13 @@
     setFig("f-iq", f.peak_current_A === null ? "–" : fmtNum(f.peak_current_A, 4) + " A");
     $("f-run").textContent = f.run_stable ? "run: stable" : "run: NOT stable";
     const pi = f.pi;
-    $("f-os-pi").textContent = pi ? "PI: " + fmtNum(pi.overshoot_pct, 3) + " %" : "";
+    $("f-os-pi").textContent = pi ? "PI: " + pct(pi.overshoot_pct) : "";
     $("f-ts-pi").textContent = pi ? "PI: " + (pi.settling_time_s === null ? "not settled" :
       fmtNum(pi.settling_time_s * 1e3, 4) + " ms") : "";
     $("f-ms-pi").textContent = pi ? "PI: " + fmtNum(pi.peak_shaft_torque_Nm, 4) + " Nm" : "";
 
     // step response
-    const s = v.step, t = f32(s.t);
+    const s = v.step, t = times(s);
     const sp = [
       { x: t, y: f32(s.w_ref), color: C.ref, dash: [5, 3], width: 1.2, label: "ω_ref" },
       { x: t, y: f32(s.w_drive), color: C.drive, label: "ω_drive (motor)" },
@@ -266,7 +273,7 @@
     const tq = [{ x: t, y: f32(s.M_shaft), color: C.torque, label: "M_shaft GPC" }];
     const cu = [{ x: t, y: f32(s.i_sq_ref), color: C.current, label: "i_sq* GPC" }];
     if (s.pi) {
-      const tp = f32(s.pi.t);
+      const tp = times(s.pi);
       sp.push({ x: tp, y: f32(s.pi.w_drive), color: C.pi, dash: [2, 2], width: 1.3,
         label: "ω_drive PI" });
       tq.push({ x: tp, y: f32(s.pi.M_shaft), color: C.pi, dash: [2, 2], width: 1.3,
@@ -409,7 +416,7 @@
       "<th>settling ms</th><th>M_shaft Nm</th><th>S_un dB</th><th>spec</th></tr>";
     const body = rows.map(([n, x]) => "<tr><td>" + n + "</td><td>" +
       fmtFig(x.max_pole_magnitude_over_set, 6) + "</td><td>" + fmtFig(x.min_damping_over_set, 3) +
-      "</td><td>" + fmtFig(x.overshoot_pct, 3) + "</td><td>" +
+      "</td><td>" + (x.overshoot_pct === null ? "–" : x.overshoot_pct.toFixed(2)) + "</td><td>" +
       fmtFig(x.settling_time_s === null ? null : x.settling_time_s * 1e3) + "</td><td>" +
       fmtFig(x.peak_shaft_torque_Nm) + "</td><td>" + fmtFig(x.S_un_peak_db, 3) + "</td><td>" +
       (x.verified ? "meets" : "fails") + "</td></tr>").join("");

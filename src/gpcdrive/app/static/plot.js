@@ -99,7 +99,8 @@
       g.setTransform(dpr, 0, 0, dpr, 0, 0);
       g.clearRect(0, 0, W, H);
       g.font = FONT;
-      const L = 52, R = 10, T = 8, B = this.opts.xlabel ? 32 : 18;
+      const hasLegend = this.opts.legend && this.series.some((q) => q.label);
+      const L = 52, R = 10, T = hasLegend ? 24 : 8, B = this.opts.xlabel ? 32 : 18;
       const pw = W - L - R, ph = H - T - B;
       let [x0, x1, y0, y1] = this._range();
       const xlog = !!this.opts.xlog;
@@ -167,7 +168,9 @@
         g.beginPath(); g.moveTo(L, Y(h.y)); g.lineTo(L + pw, Y(h.y)); g.stroke();
         g.setLineDash([]);
         if (h.label) { g.fillStyle = h.color || "#b3261e"; g.textAlign = "right";
-          g.textBaseline = "bottom"; g.fillText(h.label, L + pw - 4, Y(h.y) - 2); }
+          const below = h.y >= (y0 + y1) / 2;
+          g.textBaseline = below ? "top" : "bottom";
+          g.fillText(h.label, L + pw - 4, Y(h.y) + (below ? 2 : -2)); }
       }
       for (const v of ex.vlines || []) {
         if (xlog && v.x <= 0) continue;
@@ -180,7 +183,7 @@
       for (const s of this.series) this._drawSeries(g, s, X, Y, xlog);
       g.restore();
       g.strokeStyle = FRAME; g.lineWidth = 1; g.strokeRect(L + 0.5, T + 0.5, pw, ph);
-      if (this.opts.legend) this._legend(g, L + 8, T + 6);
+      if (hasLegend) this._legend(g, L, 11, L + pw);
     }
 
     _drawSeries(g, s, X, Y, xlog) {
@@ -217,31 +220,30 @@
       }
     }
 
-    _legend(g, x, y) {
-      const items = this.series.filter((s) => s.label);
-      if (!items.length) return;
+    _legend(g, x, y, xmax) {
+      // one row above the plot area: no curve is ever hidden behind it
+      const items = this.series.filter((q) => q.label);
       g.font = FONT; g.textBaseline = "middle"; g.textAlign = "left";
-      const w = Math.max(...items.map((s) => g.measureText(s.label).width)) + 34;
-      const h = items.length * 15 + 6;
-      g.fillStyle = "rgba(255,255,255,0.88)"; g.strokeStyle = "#d4dae1";
-      g.fillRect(x, y, w, h); g.strokeRect(x + 0.5, y + 0.5, w, h);
-      items.forEach((s, i) => {
-        const yy = y + 10 + i * 15;
+      let xx = x;
+      for (const s of items) {
+        const w = g.measureText(s.label).width + 34;
+        if (xx + w > xmax && xx > x) break;
         g.strokeStyle = s.legendColor || s.color; g.fillStyle = s.legendColor || s.color;
         g.lineWidth = s.width || 1.5;
         if (s.marker) {
           g.beginPath();
-          if (s.marker === "x") { g.moveTo(x + 10, yy - 3); g.lineTo(x + 16, yy + 3);
-            g.moveTo(x + 10, yy + 3); g.lineTo(x + 16, yy - 3); g.stroke(); }
-          else if (s.marker === "o") { g.arc(x + 13, yy, 3, 0, 2 * Math.PI); g.stroke(); }
-          else { g.arc(x + 13, yy, 2.5, 0, 2 * Math.PI); g.fill(); }
+          if (s.marker === "x") { g.moveTo(xx + 7, y - 3); g.lineTo(xx + 13, y + 3);
+            g.moveTo(xx + 7, y + 3); g.lineTo(xx + 13, y - 3); g.stroke(); }
+          else if (s.marker === "o") { g.arc(xx + 10, y, 3, 0, 2 * Math.PI); g.stroke(); }
+          else { g.arc(xx + 10, y, 2.5, 0, 2 * Math.PI); g.fill(); }
         } else {
           g.setLineDash(s.dash || []);
-          g.beginPath(); g.moveTo(x + 5, yy); g.lineTo(x + 22, yy); g.stroke();
+          g.beginPath(); g.moveTo(xx + 2, y); g.lineTo(xx + 20, y); g.stroke();
           g.setLineDash([]);
         }
-        g.fillStyle = INK; g.fillText(s.label, x + 27, yy);
-      });
+        g.fillStyle = INK; g.fillText(s.label, xx + 24, y);
+        xx += w;
+      }
     }
   }
 

@@ -21,7 +21,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "gpcdrive"
 LAYERS: dict[str, int] = {
     # foundations: no gpcdrive imports beyond each other
     "errors": 0, "schema": 0, "validate": 0, "poly": 0, "fileio": 0, "jsonio": 0,
-    "presets": 0,
+    "presets": 0, "cost": 0,
     "plant": 1,
     "design": 2,
     "control": 3,
@@ -117,6 +117,7 @@ def test_imports_go_downwards(path: Path):
     mine = _layer_key(me)
     if mine is None:
         return  # gpcdrive/__init__.py: lazy export table (strings), checked below
+    assert mine in LAYERS, f"{me}: add {mine!r} to LAYERS"
     problems = []
     for target, line, lazy in _imports(path):
         if target.split(".")[0] == "matplotlib":

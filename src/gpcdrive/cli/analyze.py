@@ -22,13 +22,8 @@ import numpy as np
 from gpcdrive.analysis.robustness import (
     RATIO_PARAMS,
     RobustnessResult,
-    is_stable_at,
-    load_ratio_sweep,
-    max_stable_dead_time,
-    resonant_pole_damping,
-    stability_boundary,
 )
-from gpcdrive.analysis.sensitivity import SensitivityResult, sensitivities
+from gpcdrive.analysis.sensitivity import SensitivityResult
 from gpcdrive.cli.common import (
     EXIT_FAILED,
     config_options,
@@ -43,16 +38,15 @@ from gpcdrive.config import Config
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.errors import ConfigError
 from gpcdrive.report import analysis_plots as ap
+from gpcdrive.studies.robustness import (
+    analysis_study,
+    t_order_sensitivities,
+)
 from gpcdrive.studies.tuning import (
     SWEEP_KEYS,
     TuningTable,
-    n_p_min,
-    swept_config,
     tuning_responses,
-    tuning_sweep,
 )
-
-T_ORDERS = (0, 1, 2)
 
 
 def parse_tune(text: str) -> tuple[str, list[float]]:
@@ -75,66 +69,6 @@ def parse_tune(text: str) -> tuple[str, list[float]]:
     return name, vals
 
 
-def robustness_summary(c: Config, d: GPCDesign, rob: RobustnessResult) -> dict[str, Any]:
-    """The ``robustness`` JSON object: the ratio grid plus the bisected boundary."""
-    a = c["analysis"]
-    lo, hi = min(a["ratio_min"], 1.0), max(a["ratio_max"], 1.0)
-    plant = c.plant()
-    rmin, rmax = stability_boundary(d, plant, lo, hi)
-    s = rob.summary()
-    nominal_ok = bool(np.isfinite(rmin))
-    return {
-        "ratios": s["values"],
-        "max_pole_magnitude": s["max_pole_magnitude"],
-        "stable": s["stable"],
-        "min_stable_ratio": rmin,
-        "max_stable_ratio": rmax,
-        "min_boundary_found": nominal_ok and not is_stable_at(d, plant, "J_load", lo),
-        "max_boundary_found": nominal_ok and not is_stable_at(d, plant, "J_load", hi),
-        "search_range": [lo, hi],
-        "critical_pole_magnitudes": s["critical_pole_magnitudes"],
-        "resonant_damping": s["resonant_damping"],
-        "small_gain_margin": s["small_gain_margin"],
-    }
-
-
-def parameter_summary(c: Config, d: GPCDesign) -> dict[str, Any]:
-    """Stable ratio intervals of the other plant parameters and the largest stable dead time."""
-    a = c["analysis"]
-    plant = c.plant()
-    out: dict[str, Any] = {"search_range": [a["param_ratio_min"], a["param_ratio_max"]]}
-    for p in RATIO_PARAMS:
-        if p == "J_load":
-            continue
-        lo, hi = stability_boundary(d, plant, a["param_ratio_min"], a["param_ratio_max"], p)
-        out[p] = {"min_stable_ratio": lo, "max_stable_ratio": hi}
-    out["dead_time"] = {"nominal": d.model.d,
-                        "max_stable": max_stable_dead_time(d, plant, a["dead_time_max"]),
-                        "searched_up_to": a["dead_time_max"]}
-    return out
-
-
-def analyze_summary(c: Config, d: GPCDesign, sens: SensitivityResult, rob: RobustnessResult,
-                    tables: list[TuningTable]) -> dict[str, Any]:
-    """The JSON object of ``gpcdrive analyze --json``."""
-    poles = d.rst.poles()
-    pd = resonant_pole_damping(poles, d.Ts, f_hint_hz=c.plant().resonance_hz)
-    mag = float(np.max(np.abs(poles)))
-    out: dict[str, Any] = {
-        "nominal": {"max_pole_magnitude": mag, "stable": mag < 1.0,
-                    "resonant_damping": pd.zeta, "resonant_f_hz": pd.f_d_hz,
-                    "plant_resonance_hz": c.plant().resonance_hz,
-                    "plant_resonance_damping": c.plant().resonance_damping},
-        "sensitivity": sens.summary(),
-        "robustness": robustness_summary(c, d, rob),
-        "parameters": parameter_summary(c, d),
-        "Np_min": n_p_min(c),
-    }
-    if tables:
-        out["tuning"] = {t.param: t.as_dict() for t in tables}
-    return out
-
-
 def _csv(header: list[str], rows: list[list[Any]]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -151,11 +85,7 @@ def write_outputs(out: Path, c: Config, d: GPCDesign, sens: SensitivityResult,
     files: dict[str, bytes | str] = {}
     cols, data = sens.table()
     files["sensitivity.csv"] = _csv(cols, data.tolist())
-    by_order = {}
-    for n in T_ORDERS:
-        cn = swept_config(c, "n", n)
-        by_order[f"n = {n}"] = sensitivities(cn.design(warn_unstable=False).rst,
-                                             n_freq=c["analysis"]["freq_points"])
+    by_order = {f"n = {n}": r for n, r in t_order_sensitivities(c).items()}
     files["sensitivity_T_orders.png"] = ap.figure_png(ap.plot_sensitivities(by_order))
     files["sensitivity_standard.png"] = ap.figure_png(
         ap.plot_sensitivities({"configured design": sens}, ("S", "T_comp", "CS")))
@@ -239,13 +169,9 @@ def analyze(config_path: str | None, preset: str | None, overrides: tuple[str, .
     c = load_config(config_path, preset, overrides)
     sweeps = [parse_tune(t) for t in tune]
     out = prepare_out_dir(out_dir)
-    d = c.design()
-    a = c["analysis"]
-    sens = sensitivities(d.rst, n_freq=a["freq_points"])
-    ratios = np.linspace(a["ratio_min"], a["ratio_max"], a["ratio_points"])
-    rob = load_ratio_sweep(d, c.plant(), ratios, n_freq=a["freq_points"])
-    tables = [tuning_sweep(c, p, v, simulate=simulate) for p, v in sweeps]
-    s = analyze_summary(c, d, sens, rob, tables)
+    study = analysis_study(c, sweeps, simulate=simulate)
+    d, sens, rob, tables, s = (study.design, study.sensitivity, study.robustness, study.tables,
+                               study.summary)
     if out is not None:
         paths = write_outputs(out, c, d, sens, rob, tables, responses=simulate)
         if not quiet and not as_json:

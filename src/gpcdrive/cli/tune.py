@@ -33,11 +33,10 @@ from gpcdrive.cli.execopts import scheduler_address
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec import make_executor
 from gpcdrive.report import tune_report as tr
-from gpcdrive.tune.duel import comparison_runs, duel_sensitivities
-from gpcdrive.tune.duel import tune as run_tune
-from gpcdrive.tune.evaluate import TuneProblem, design_candidate
+from gpcdrive.studies.autotune import comparison, tune_study, tuned_config
+from gpcdrive.tune.evaluate import TuneProblem
 from gpcdrive.tune.search import PARETO_KEYS
-from gpcdrive.tune.spec import PAPER_OPERATING_POINT, PARAMETERS
+from gpcdrive.tune.spec import PARAMETERS
 
 
 def _candidates_csv(pareto_search: list[dict[str, Any]]) -> str:
@@ -56,8 +55,10 @@ def _settings_line(st: dict[str, Any]) -> str:
                                if len(lam) > 1 else "")
     delta_s = f"{delta[0]:.6g}" + (f" .. {delta[-1]:.6g} (delta(j))" if len(delta) > 1 else "")
     T = ", ".join(f"{c:.6g}" for c in st["T"])
+    pre = (f", reference prefilter {st['prefilter_hz']:.4g} Hz (outside the RST law; not in "
+           f"tuned.toml)" if st.get("prefilter_hz") else "")
     return (f"Np = {st['Np']}, Nu = {st['Nu']}, N1 = {st['N1']}, N2 = {st['N2']}, "
-            f"lam = {lam_s}, delta = {delta_s}, T = [{T}]")
+            f"lam = {lam_s}, delta = {delta_s}, T = [{T}]{pre}")
 
 
 def _settling(t_s: Any) -> str:
@@ -123,13 +124,8 @@ def tune(config_path: str | None, preset: str | None, overrides: tuple[str, ...]
     log = None if (quiet or as_json) else (lambda m: click.echo(m, err=True))
     addr = scheduler_address(c, scheduler)
     executor = make_executor(addr) if addr else None  # None: n_workers local processes
-    s = run_tune(problem, n_samples=t["samples"], refine_budget=t["refine_budget"],
-                 n_starts=t["refine_starts"], seed=t["seed"], workers=n_workers,
-                 executor=executor,
-                 progress=not quiet and not as_json and sys.stderr.isatty(),
-                 verify_points=c["analysis"]["ratio_points"], max_pareto=t["max_pareto"],
-                 pi_samples=t["pi_samples"], pi_refine_budget=t["pi_refine_budget"],
-                 duel_budget=t["duel_budget"], log=log)
+    s = tune_study(c, problem, workers=n_workers, executor=executor,
+                   progress=not quiet and not as_json and sys.stderr.isatty(), log=log)
     if executor is not None:
         executor.close()
     if out is not None:
@@ -146,32 +142,9 @@ def tune(config_path: str | None, preset: str | None, overrides: tuple[str, ...]
         sys.exit(EXIT_FAILED)
 
 
-def tuned_config(c: Any, problem: TuneProblem, cand: dict[str, Any]) -> Any:
-    """The configuration ``c`` with its ``[gpc]`` section set to the tuned candidate, ready
-    for ``--config`` of every other command (SI weights; explicit T, N1, N2 and weight lists
-    where the candidate uses them)."""
-    st = problem.space.settings(cand, c["control"]["dead_time"])
-    des = design_candidate(cand, problem)
-
-    def plain(v: Any) -> Any:
-        return [float(x) for x in v] if isinstance(v, tuple) else float(v)
-
-    return c.with_overrides({"gpc.Np": st.N_p, "gpc.Nu": st.N_u, "gpc.lam": plain(st.lam),
-                             "gpc.delta": plain(st.delta), "gpc.tau": float(st.tau),
-                             "gpc.T_order": int(st.T_order),
-                             "gpc.T": [float(x) for x in des.T],
-                             "gpc.N1": int(des.N1), "gpc.N2": int(des.N2),
-                             "gpc.scaling": "si"})
-
-
 def _write_outputs(out: Any, s: dict[str, Any], problem: TuneProblem, c: Any) -> None:
     cand = s["parameters"]
-    runs = comparison_runs(problem, {"tuned": cand, "paper": dict(PAPER_OPERATING_POINT)},
-                           {"pi_tuned": s["pi_tuned"]["parameters"],
-                            "pi": s["pi_baseline"]["parameters"]}, s["verify_ratio_points"])
-    summaries = {"tuned": s, "paper": s["paper_operating_point"], "pi_tuned": s["pi_tuned"],
-                 "pi": s["pi_baseline"]}
-    sens = duel_sensitivities(problem, cand, s["pi_tuned"]["parameters"])
+    runs, summaries, sens = comparison(problem, s)
     files = {
         "pareto.png": tr.figure_png(tr.plot_pareto(s["pareto_search"], summaries, s["pareto"])),
         "fronts.png": tr.figure_png(tr.plot_fronts(s)),

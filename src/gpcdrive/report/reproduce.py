@@ -18,8 +18,7 @@ import numpy as np
 
 from gpcdrive import __version__
 from gpcdrive.analysis.metrics import run_metrics
-from gpcdrive.analysis.robustness import load_ratio_sweep, stability_boundary
-from gpcdrive.analysis.sensitivity import sensitivities
+from gpcdrive.analysis.robustness import load_ratio_sweep
 from gpcdrive.config import Config
 from gpcdrive.report.analysis_plots import (
     figure_png,
@@ -30,6 +29,7 @@ from gpcdrive.report.analysis_plots import (
 )
 from gpcdrive.report.html import Claim, Section, Table, render
 from gpcdrive.report.tune_report import plot_robustness, plot_runs
+from gpcdrive.studies.robustness import j_load_boundary, t_order_sensitivities
 from gpcdrive.studies.tuning import computation_time_table, tuning_sweep
 from gpcdrive.tune.evaluate import TuneProblem, comparison_runs
 from gpcdrive.tune.search import tune as run_tune
@@ -122,13 +122,9 @@ def stage_plant(c: Config) -> Stage:
 
 def stage_sensitivity(c: Config) -> Stage:
     """Fig. 4: S_un, S_G, S_yn for T = (1 - τ z^-1)^n, n = 0, 1, 2."""
-    res, summ = {}, {}
-    for n in (0, 1, 2):
-        cn = c.with_overrides({"gpc.T_order": n, "gpc.T": None})
-        r = sensitivities(cn.design(warn_unstable=False).rst,
-                          n_freq=c["analysis"]["freq_points"])
-        res[f"n = {n}"] = r
-        summ[n] = r.summary()
+    by_order = t_order_sensitivities(c, (0, 1, 2))
+    res = {f"n = {n}": r for n, r in by_order.items()}
+    summ = {n: r.summary() for n, r in by_order.items()}
     st = Stage(Section("Fig. 4: sensitivity functions for T-filter orders n = 0, 1, 2"))
     _fig(st, "fig4_sensitivities.png", plot_sensitivities(res))
     rows = [[n, k, summ[n][k]["peak_db"], summ[n][k]["peak_hz"], summ[n][k]["nyquist_db"]]
@@ -159,7 +155,7 @@ def stage_robustness(c: Config) -> Stage:
     a = c["analysis"]
     ratios = np.linspace(a["ratio_min"], a["ratio_max"], 21)
     rob = load_ratio_sweep(d, c.plant(), ratios)
-    lo, hi = stability_boundary(d, c.plant(), min(a["ratio_min"], 1.0), max(a["ratio_max"], 1.0))
+    lo, hi = j_load_boundary(c, d)
     st = Stage(Section("Fig. 6: robustness to the load inertia",
                        "The controller is designed for the nominal J_load and kept; the plant's "
                        "J_load is varied. Arrows point to increasing ratio."))

@@ -17,6 +17,7 @@ A candidate failing a stage is rejected with the reasons of that stage (names of
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -29,7 +30,7 @@ from gpcdrive.analysis.metrics import run_metrics
 from gpcdrive.analysis.robustness import resonant_pole_damping
 from gpcdrive.analysis.sensitivity import sensitivities
 from gpcdrive.config import Config
-from gpcdrive.control.pi import pi_rst
+from gpcdrive.control.pi import first_order_lowpass, pi_rst
 from gpcdrive.design.gpc import GPCDesign, design_gpc
 from gpcdrive.design.rst import RST
 from gpcdrive.errors import GpcdriveError, ParameterError, UnstableDesignWarning
@@ -101,7 +102,8 @@ class TuneProblem:
             lam_max=t["lam_max"], delta=t["delta"], tau_min=t["tau_min"], tau_max=t["tau_max"],
             T_order_max=t["T_order_max"], delta_ramp_max=t["delta_ramp_max"],
             lam_ramp_max=t["lam_ramp_max"], T2_r_max=t["T2_r_max"],
-            N1_extra_max=t["N1_extra_max"])
+            N1_extra_max=t["N1_extra_max"], prefilter_hz_min=t["prefilter_hz_min"],
+            prefilter_hz_max=t["prefilter_hz_max"])
         return cls(c.data, unc, spec, space, n_freq=t["freq_points"], simulate=simulate,
                    step_rad_s=t["step_rad_s"], hold_s=t["hold_s"], objective=t["objective"])
 
@@ -167,12 +169,45 @@ class TuneProblem:
             "sim.controller": controller, **self.scenario(), **(extra or {}),
         })
 
-    def scenario(self) -> dict[str, Any]:
-        """Config overrides of the simulated scenario (``sim.steps``, ``sim.t_end``)."""
+    def scenario(self, prefilter_hz: float = 0.0) -> dict[str, Any]:
+        """Config overrides of the simulated scenario (``sim.steps``, ``sim.t_end``).
+
+        With ``prefilter_hz`` > 0 the reference is the steps through a first-order prefilter
+        (the matched-pole filter of :func:`gpcdrive.control.pi.first_order_lowpass`),
+        sampled: one ``sim.steps`` entry per control period from the first step on (a
+        GPC's reference prefilter is outside its RST law, so it is applied to the profile).
+        """
         w0 = float(self.config_data["sim"]["w0"])
         t0 = T_STEP_S
-        return {"sim.steps": [[t0, w0 + self.step_rad_s], [t0 + self.hold_s, w0]],
-                "sim.t_end": t0 + 2.0 * self.hold_s, "sim.load_steps": []}
+        steps = [[t0, w0 + self.step_rad_s], [t0 + self.hold_s, w0]]
+        t_end = t0 + 2.0 * self.hold_s
+        if prefilter_hz > 0.0:
+            steps = prefiltered_steps(steps, w0, t_end, self.Ts, prefilter_hz)
+        return {"sim.steps": steps, "sim.t_end": t_end, "sim.load_steps": []}
+
+    def raw_steps(self) -> list[list[float]]:
+        """The commanded reference steps of the scenario (before any prefilter)."""
+        w0 = float(self.config_data["sim"]["w0"])
+        return [[T_STEP_S, w0 + self.step_rad_s], [T_STEP_S + self.hold_s, w0]]
+
+
+def prefiltered_steps(steps: list[list[float]], w0: float, t_end: float, Ts: float,
+                      f_hz: float) -> list[list[float]]:
+    """A step profile through the first-order prefilter of corner ``f_hz`` (Hz), as one
+    ``[t_k, w_f(k)]`` entry per sampling instant from the first step to ``t_end``; the
+    raw profile is sampled like the simulation does (first instant at or after each t)."""
+    lp = first_order_lowpass(f_hz, Ts)
+    b0, a1 = lp[0], lp[3]
+    k_idx = [math.ceil(t / Ts - 1e-9) for t, _ in steps]
+    n = int(math.floor(t_end / Ts + 1e-9)) + 1
+    out, wf, j, w = [], float(w0), 0, float(w0)
+    for k in range(k_idx[0], n):
+        while j < len(steps) and k >= k_idx[j]:
+            w = float(steps[j][1])
+            j += 1
+        wf = b0 * w - a1 * wf
+        out.append([k * Ts, wf])
+    return out
 
 
 def design_candidate(cand: dict[str, float | int], problem: TuneProblem) -> GPCDesign:
@@ -262,11 +297,14 @@ SIM_KEYS = ("overshoot_pct", "settling_time_s", "peak_shaft_torque_Nm", "peak_cu
 def simulate_design(des: GPCDesign | None, problem: TuneProblem,
                     cases: list[PlantCase] | None = None,
                     keep_results: bool = False,
-                    pi: dict[str, Any] | None = None) -> dict[str, Any]:
+                    pi: dict[str, Any] | None = None,
+                    prefilter_hz: float = 0.0) -> dict[str, Any]:
     """Time simulations of the nominal design on every simulation case; worst-case figures.
 
     ``des = None`` runs the PI of ``[pi]`` instead (same plants, limits, scenario), with the
-    ``pi.*`` overrides ``pi`` (a tuned PI: gains and filters) if given.
+    ``pi.*`` overrides ``pi`` (a tuned PI: gains and filters) if given. ``prefilter_hz`` > 0
+    runs the GPC on the prefiltered reference (:meth:`TuneProblem.scenario`); the figures
+    are always measured against the commanded steps.
 
     Per case: the worst overshoot and settling time over the reference steps of the scenario
     (a step that never settles counts as +inf) and the run-wide peaks of |M_shaft| and |i_sq*|.
@@ -279,7 +317,13 @@ def simulate_design(des: GPCDesign | None, problem: TuneProblem,
     results = []
     for case in cases:
         ctl = "pi" if des is None else "gpc"
-        res = problem.case_config(case, ctl, pi if des is None else None).simulate(des)
+        extra = dict(pi) if (des is None and pi) else {}
+        if prefilter_hz > 0.0 and des is not None:
+            extra.update(problem.scenario(prefilter_hz))
+        res = problem.case_config(case, ctl, extra).simulate(des)
+        if prefilter_hz > 0.0 and des is not None:  # judged against the commanded steps
+            sim = {**res.config["sim"], "steps": problem.raw_steps()}
+            res = dataclasses.replace(res, config={**res.config, "sim": sim})
         m = run_metrics(res)
         steps = m["steps"]
         per_case.append({
@@ -372,7 +416,7 @@ def evaluate(cand: dict[str, float | int], problem: TuneProblem) -> dict[str, An
     out["stage"] = "analysis"
     reasons = problem.spec.analysis_violations(fig)
     if not reasons and problem.simulate:
-        sim = simulate_design(des, problem)
+        sim = simulate_design(des, problem, prefilter_hz=float(cand.get("prefilter_hz", 0.0)))
         out.update(sim)
         out["stage"] = "simulation"
         reasons = problem.spec.simulation_violations(sim)
@@ -429,7 +473,9 @@ def verify(cand: dict[str, float | int] | None, problem: TuneProblem, ratio_poin
     out: dict[str, Any] = {"candidate": None if cand is None else dict(cand)}
     out.update(analyse_design(pi_baseline_rst(dense) if des is None else des, dense,
                               refine_peaks=True))
-    out.update(simulate_design(des, dense, keep_results=keep_results))
+    out.update(simulate_design(des, dense, keep_results=keep_results,
+                               prefilter_hz=0.0 if cand is None
+                               else float(cand.get("prefilter_hz", 0.0))))
     reasons = (dense.spec.analysis_violations(out) + dense.spec.simulation_violations(out))
     out["reasons"] = reasons
     out["meets_spec"] = not reasons

@@ -420,7 +420,8 @@ FIGURE_KEYS: tuple[str, ...] = (
 def settings_dict(cand: dict[str, Any], problem: TuneProblem) -> dict[str, Any]:
     """The GPC settings of a candidate as plain JSON values: a complete description — N1,
     N2, Nu, the explicit T polynomial, λ and δ as numbers or (for weight sequences) explicit
-    lists — plus the search parameters they come from (τ, T order, ramps, T root pair)."""
+    lists — plus the search parameters they come from (τ, T order, ramps, T root pair) and
+    the reference prefilter's corner ``prefilter_hz`` (0: none; outside the RST law)."""
     des = design_candidate(cand, problem)
     s = des.settings
     c = {**CANDIDATE_DEFAULTS, **cand}
@@ -433,7 +434,8 @@ def settings_dict(cand: dict[str, Any], problem: TuneProblem) -> dict[str, Any]:
             "delta_ramp": float(c["delta_ramp"]), "lam_ramp": float(c["lam_ramp"]),
             "tau": float(s.tau), "T_order": int(s.T_order), "T2_r": float(c["T2_r"]),
             "T2_theta": float(c["T2_theta"]), "N1_extra": int(c["N1_extra"]),
-            "N1": des.N1, "N2": des.N2, "T": [float(x) for x in des.T]}
+            "N1": des.N1, "N2": des.N2, "T": [float(x) for x in des.T],
+            "prefilter_hz": float(c["prefilter_hz"])}
 
 
 def _summary(v: dict[str, Any], problem: TuneProblem) -> dict[str, Any]:

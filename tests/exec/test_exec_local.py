@@ -136,10 +136,10 @@ def test_sigkilled_sweep_parent_takes_its_workers_with_it(tmp_path):
 
 
 def test_auto_chunk_size_keeps_tasks_long_and_many():
-    # about TARGET_TASK_S = 0.5 s of work per task, >= 8 chunks, <= 4096 scenarios
-    assert auto_chunk_size(10**6, 1e-3) == 500
+    # about TARGET_TASK_S = 2 s of work per task, >= 8 chunks, <= 4096 scenarios
+    assert auto_chunk_size(10**6, 1e-3) == 2000
     assert auto_chunk_size(16, 1e-3) == 2
-    assert auto_chunk_size(10**7, 1e-6) == 4096
+    assert auto_chunk_size(10**7, 1e-4) == 4096
     assert auto_chunk_size(10, 60.0) == 1
 
 
@@ -156,3 +156,21 @@ def test_parts_are_json_lines_with_exact_floats(tmp_path):
     assert man["study_key"] == st.key() and man["n_chunks"] == 2
     first = json.loads((tmp_path / "part-000000.jsonl").read_text().splitlines()[0])
     assert first == next(run.rows())
+
+
+def test_linear_verdict_is_reused_only_for_the_same_loop():
+    from gpcdrive.sim.linear import linear_loop, linear_max_pole_magnitude
+
+    base = cfg.load(overrides=SHORT)
+    d = base.design(warn_unstable=False)
+    sc = base.scenario()
+    p = base.plant()
+    first = linear_max_pole_magnitude(p, d, sc)
+    rst, model = linear_loop(p, d, sc)
+    assert first == rst.max_pole_magnitude(model)  # the cached value is the computed one
+    assert linear_max_pole_magnitude(p, d, sc) == first
+    heavier = p.with_load_ratio(0.55)
+    rst, model = linear_loop(heavier, d, sc)
+    assert linear_max_pole_magnitude(heavier, d, sc) == rst.max_pole_magnitude(model) > 1.0
+    other = base.with_overrides({"gpc.Np": 200}).design(warn_unstable=False)
+    assert linear_max_pole_magnitude(p, other, sc) == pytest.approx(1.000056, abs=1e-6)

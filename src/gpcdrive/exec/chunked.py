@@ -36,9 +36,10 @@ from gpcdrive.errors import ConfigError, GpcdriveError
 from gpcdrive.exec.base import Executor, worker_id
 from gpcdrive.fileio import atomic_write
 
-TARGET_TASK_S = 0.5
-"""Work per task the automatic chunk size aims at: 100x a Dask task's overhead of a few ms
-(measured in ``benchmarks/bench_exec.py``), so scheduling costs well under 5 %."""
+TARGET_TASK_S = 2.0
+"""Work per task the automatic chunk size aims at: a Dask task costs 2-30 ms on this
+project's loaded 2-core machines (``benchmarks/bench_exec.py``), so scheduling stays well
+under 5 % (under 1.5 % at 30 ms)."""
 
 MAX_CHUNK = 4096
 """Largest automatic chunk (bounds the memory of one chunk's rows)."""
@@ -97,7 +98,7 @@ def auto_chunk_size(n: int, scenario_s: float) -> int:
     Example
     -------
     >>> auto_chunk_size(10_000, 1e-3)
-    500
+    1250
     """
     by_work = math.ceil(TARGET_TASK_S / max(scenario_s, 1e-9))
     by_count = math.ceil(n / MIN_CHUNKS)

@@ -21,6 +21,8 @@ quantisation and measurement noise. The closed-loop poles are the roots of
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
 from typing import Any
 
 from gpcdrive.control.pi import PIController
@@ -31,6 +33,12 @@ from gpcdrive.plant.discrete import DiscreteModel, discretize, discretize_with_c
 from gpcdrive.plant.two_mass import TwoMassParams
 
 __all__ = ["controller_rst", "linear_loop", "linear_max_pole_magnitude"]
+
+LINEAR_CACHE_SIZE = 1024
+"""Linear verdicts remembered per process: a batch over nonlinear or sensor parameters
+(backlash, friction, noise, seeds, limits) runs the same linear loop many times."""
+_linear_cache: OrderedDict[tuple, tuple[Any, float]] = OrderedDict()
+_linear_lock = threading.Lock()
 
 
 def controller_rst(controller: GPCDesign | RST | PIController, model: DiscreteModel) -> RST:
@@ -106,5 +114,17 @@ def linear_max_pole_magnitude(params: TwoMassParams,
     >>> linear_max_pole_magnitude(p, d, Scenario()) < 1
     True
     """
+    mode = current_loop or scenario.current_loop
+    key = (params, id(controller), int(scenario.dead_time), mode,
+           float(scenario.current_bandwidth_hz) if mode == "first_order" else None)
+    with _linear_lock:
+        hit = _linear_cache.get(key)
+    if hit is not None and hit[0] is controller:  # same object, not a recycled id
+        return hit[1]
     rst, model = linear_loop(params, controller, scenario, current_loop)
-    return rst.max_pole_magnitude(model)
+    mag = rst.max_pole_magnitude(model)
+    with _linear_lock:
+        _linear_cache[key] = (controller, mag)
+        while len(_linear_cache) > LINEAR_CACHE_SIZE:
+            _linear_cache.popitem(last=False)
+    return mag

@@ -45,11 +45,13 @@ SUMMARY_KEYS = ("overshoot_pct", "settling_time_s", "rise_time_s", "peak_shaft_t
                 "worst_final_speed_error", "simulation_stable", "linear_stable",
                 "stability_reason")
 
-SETUP_S = 3e-4
-"""Estimated set-up + metrics time of one scenario (s), for the automatic chunk size."""
+SETUP_S = 1e-3
+"""Estimated set-up + verdict + metrics time of one scenario (s), for the automatic chunk
+size (measured: about 1-2 ms on this project's machines, ``benchmarks/bench_exec.py``)."""
 
-SUBSTEP_S = 3e-9
-"""Estimated time of one RK4 sub-step of the two-mass kernel (s); the FOC drive ×20."""
+SUBSTEP_S = 2.6e-8
+"""Estimated time of one RK4 sub-step of the two-mass kernel (s): 3.8e6 control steps/s
+with 10 sub-steps (``benchmarks/bench_exec.py``); the FOC drive ×20."""
 
 
 def grid(spec: Mapping[str, Sequence[Any]]) -> list[dict[str, Any]]:

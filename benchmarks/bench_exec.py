@@ -1,0 +1,263 @@
+"""Executors side by side: scenarios/s on 1 and 2 local workers and on a Dask cluster.
+
+``python benchmarks/bench_exec.py [--quick]`` measures, in one run on this machine:
+
+* the single-run kernel rate (control steps/s of ``run_two_mass`` alone, 1 s scenario,
+  GPC, backlash, noise) — the ceiling a batch can reach per core;
+* a sweep of 1 s scenarios (J_load ratio × backlash × seed) on ``LocalExecutor(1)``,
+  ``LocalExecutor(2)`` and a Dask cluster of 2 single-thread workers on 127.0.0.1 (a real
+  ``dask scheduler`` and two ``dask worker`` processes, started here): scenarios/s, control
+  steps/s, and the kernel-rate fraction per core (batch steps/s per worker / kernel rate);
+* the per-task overhead: no-op chunks (``run_chunk`` of an empty task) through each executor,
+  sequentially (latency) and 2·workers in flight (throughput);
+* where the time of one scenario goes (profile of the set-up: validation, design lookup,
+  packing, the linear verdict, metrics);
+* Monte-Carlo scenarios/s on the local executor (the default [sim] run of the preset) and a
+  projection of a 10⁶-scenario Monte-Carlo on a 100-core Dask cluster, assumptions stated.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import json
+import os
+import pstats
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from _common import write
+
+import gpcdrive.config as cfg
+from gpcdrive.exec import LocalExecutor, Study, auto_chunk_size, run_study
+from gpcdrive.exec.chunked import run_chunk
+from gpcdrive.studies.batch import (
+    cached_design,
+    estimate_scenario_s,
+    run_sweep,
+    scenario_metrics,
+    warm_up,
+)
+from gpcdrive.studies.montecarlo import montecarlo_study
+
+RUN = ["sim.t_end=1.0", "sim.steps=[[0.01, 50.0], [0.5, 40.0]]", "sim.noise_std_rad_s=0.01"]
+
+
+def _noop(payload, start, stop):
+    return [{"i": i} for i in range(start, stop)]
+
+
+def start_cluster(tmp: Path, n_workers: int = 2):
+    exe = shutil.which("dask") or str(Path(sys.executable).parent / "dask")
+    sched = tmp / "scheduler.json"
+    kw = dict(stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    procs = [subprocess.Popen([exe, "scheduler", "--host", "127.0.0.1", "--port", "0",
+                               "--no-dashboard", "--scheduler-file", str(sched)], **kw)]
+    t0 = time.monotonic()
+    while not sched.exists():
+        if time.monotonic() - t0 > 60:
+            raise RuntimeError("dask scheduler did not start")
+        time.sleep(0.2)
+    time.sleep(0.2)
+    addr = json.loads(sched.read_text())["address"]
+    for _ in range(n_workers):
+        procs.append(subprocess.Popen([exe, "worker", addr, "--nthreads", "1", "--no-nanny",
+                                       "--no-dashboard", "--host", "127.0.0.1"], **kw))
+    return addr, procs
+
+
+def stop_cluster(procs) -> None:
+    for p in procs:
+        try:
+            os.killpg(p.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+    for p in procs:
+        try:
+            p.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+
+
+def kernel_rate(base: cfg.Config, repeat: int) -> float:
+    """Control steps/s of the kernel alone (packing outside the timing)."""
+    from gpcdrive.sim.simulate import pack_two_mass  # noqa: PLC0415
+
+    c = base.with_overrides({"plant.backlash_deg": 2.52})
+    packed = pack_two_mass(c.mechanics(), c.controller(cached_design(c)), c.scenario())
+    packed.run()
+    best = min(_timed(packed.run) for _ in range(repeat))
+    return packed.n_steps / best
+
+
+def _timed(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def sweep_spec(n: int) -> dict:
+    n_seed = max(1, n // (10 * 4))
+    return {"sim.J_load_ratio": [float(x) for x in np.linspace(0.7, 1.3, 10)],
+            "plant.backlash_deg": [0.0, 1.0, 2.52, 5.0], "sim.seed": list(range(n_seed))}
+
+
+def batch(base, spec, ex, label: str, workers: int) -> dict:
+    if isinstance(ex, LocalExecutor) and ex.n_workers > 1:
+        warm_up(base)
+    t0 = time.perf_counter()
+    run = run_sweep(base, spec, ex)
+    n = sum(1 for _ in run.rows())
+    wall = time.perf_counter() - t0
+    steps = 3001 * n
+    return {"executor": label, "workers": workers, "scenarios": n, "wall_s": wall,
+            "scenarios_per_s": n / wall, "control_steps_per_s": steps / wall,
+            "chunk_size": run.study.chunk_size, "chunks": run.study.n_chunks,
+            "task_time_mean_s": float(np.mean([c["elapsed_s"] for c in run.chunk_log()]))}
+
+
+def task_overhead(ex, n_tasks: int) -> dict:
+    st = Study("noop", _noop, None, n=n_tasks, chunk_size=1)
+    t0 = time.perf_counter()
+    for i in range(min(n_tasks, 50)):  # latency: one at a time
+        ex.submit(run_chunk, _noop, None, i, i + 1).result()
+    lat = (time.perf_counter() - t0) / min(n_tasks, 50)
+    t0 = time.perf_counter()
+    run_study(st, ex)
+    thr = (time.perf_counter() - t0) / n_tasks
+    return {"latency_per_task_s": lat, "wall_per_task_s": thr,
+            "cost_per_task_s": thr * ex.n_workers}
+
+
+def setup_profile(base, n: int) -> dict:
+    """Share of one scenario's time in the kernel vs set-up/verdict/metrics (1 process)."""
+    scenario_metrics(base.data, {"plant.backlash_deg": 1.0}, False)
+    pr = cProfile.Profile()
+    t0 = time.perf_counter()
+    pr.enable()
+    for i in range(n):
+        scenario_metrics(base.data, {"plant.backlash_deg": 1.0 + 1e-3 * i}, False)
+    pr.disable()
+    total = time.perf_counter() - t0
+    st = pstats.Stats(pr)
+    cum = {}
+    for (file, _, name), (_, _, _, ct, _) in st.stats.items():
+        cum[(Path(file).name, name)] = cum.get((Path(file).name, name), 0.0) + ct
+    parts = {"kernel run_two_mass": ("kernels.py", "run_two_mass"),
+             "linear verdict (poles)": ("linear.py", "linear_max_pole_magnitude"),
+             "metrics": ("metrics.py", "run_metrics"),
+             "packing (controller, mechanics)": ("simulate.py", "pack_two_mass"),
+             "scenario validation": ("batch.py", "scenario_config")}
+    prof_total = cum.get(("batch.py", "scenario_metrics"), total)
+    return {k: cum.get(v, 0.0) / prof_total for k, v in parts.items()}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    n = 160 if args.quick else 480
+    base = cfg.load(overrides=RUN)
+    spec = sweep_spec(n)
+    reps = 3 if args.quick else 7
+    rates = []  # the kernel alone, measured right before each batch (the load varies)
+    rows, over = [], {}
+    for w in (1, 2):
+        with LocalExecutor(w) as ex:
+            rates.append(kernel_rate(base, reps))
+            rows.append(batch(base, spec, ex, f"local, {w} worker(s)", w))
+            over[f"local {w}"] = task_overhead(ex, 100 if args.quick else 300)
+    dask_ok = True
+    try:
+        from gpcdrive.exec.dask_client import DaskExecutor  # noqa: PLC0415
+
+        with tempfile.TemporaryDirectory() as tmp:
+            addr, procs = start_cluster(Path(tmp))
+            try:
+                with DaskExecutor(addr) as ex:
+                    ex.client.wait_for_workers(2, timeout=60)
+                    ex.client.run(warm_up, base)  # kernels loaded in each worker once
+                    rates.append(kernel_rate(base, reps))
+                    rows.append(batch(base, spec, ex, "dask, 2 workers (127.0.0.1)", 2))
+                    over["dask 2"] = task_overhead(ex, 100 if args.quick else 300)
+            finally:
+                stop_cluster(procs)
+    except (ImportError, RuntimeError) as e:
+        dask_ok = False
+        print(f"dask skipped: {e}", file=sys.stderr)
+    rate = float(np.median(rates))
+    for r, rt in zip(rows, rates, strict=True):
+        r["kernel_rate_steps_per_s"] = rt
+        r["kernel_rate_fraction_per_core"] = r["control_steps_per_s"] / r["workers"] / rt
+        r["overhead_fraction_per_task"] = (
+            over["dask 2" if r["executor"].startswith("dask") else f"local {r['workers']}"]
+            ["cost_per_task_s"] / max(r["task_time_mean_s"], 1e-12))
+    prof = setup_profile(base, 60 if args.quick else 200)
+    # Monte-Carlo on the preset's own run (Fig. 7 scenario), 2 local workers
+    mc_n = 40 if args.quick else 120
+    mc_cfg = cfg.load()
+    st = montecarlo_study(mc_cfg, n=mc_n)
+    warm_up(mc_cfg)
+    with LocalExecutor(2) as ex:
+        t0 = time.perf_counter()
+        sum(1 for _ in run_study(st, ex).rows())
+        mc_wall = time.perf_counter() - t0
+    mc_core_s = mc_wall * 2 / mc_n  # core-seconds per scenario
+    d_over = over.get("dask 2", over["local 2"])["cost_per_task_s"]
+    cores, n_mc = 100, 10**6
+    chunk = auto_chunk_size(n_mc, estimate_scenario_s(mc_cfg))  # what a 10^6 run would use
+    tasks = -(-n_mc // chunk)
+    proj = n_mc * mc_core_s / cores + tasks * d_over / cores
+    projection = {
+        "scenarios": n_mc, "cores": cores, "core_s_per_scenario": mc_core_s,
+        "chunk_size": chunk, "tasks": tasks, "per_task_overhead_s": d_over,
+        "projected_wall_s": proj, "projected_wall_h": proj / 3600,
+        "assumptions": [
+            "100 cores as fast as one core of this machine under the same load, one "
+            "single-thread Dask worker per core",
+            f"per-scenario cost measured here on 2 local workers ({mc_core_s * 1e3:.1f} "
+            "core-ms, the preset's 2 s Fig. 7 run with drawn plants)",
+            "per-task overhead as measured on the loopback Dask cluster (a LAN adds about a "
+            "millisecond per task, negligible at 0.5 s tasks)",
+            "the client streams about 0.5 kB per scenario to disk (0.5 GB in total) and the "
+            "scheduler handles the task count easily (Dask: ~1 ms per task)",
+            "no stragglers or lost workers (a lost worker's chunks are rerun: + one chunk "
+            "time each)"]}
+    out = {"kernel_rate_steps_per_s": rate, "batch": rows, "task_overhead": over,
+           "setup_profile_fraction": prof, "montecarlo": {
+               "scenarios": mc_n, "wall_s": mc_wall, "scenarios_per_s": mc_n / mc_wall,
+               "chunk_size": st.chunk_size}, "projection_1e6_on_100_cores": projection,
+           "dask_measured": dask_ok}
+    tables = [
+        ("Batch of 1 s scenarios (GPC, backlash 0-5°, noise)",
+         ["executor", "scenarios", "chunk", "wall [s]", "scenarios/s", "control steps/s",
+          "kernel alone [steps/s]", "kernel-rate fraction per core",
+          "task overhead / task time"],
+         [[r["executor"], r["scenarios"], r["chunk_size"], r["wall_s"], r["scenarios_per_s"],
+           r["control_steps_per_s"], r["kernel_rate_steps_per_s"],
+           r["kernel_rate_fraction_per_core"],
+           r["overhead_fraction_per_task"]] for r in rows]),
+        ("Single-run kernel rate (ceiling per core, median of the runs above)",
+         ["control steps/s"], [[rate]]),
+        ("Per-task overhead (no-op chunk)", ["executor", "latency [ms]", "wall per task [ms]",
+                                             "cost per task [core-ms]"],
+         [[k, v["latency_per_task_s"] * 1e3, v["wall_per_task_s"] * 1e3,
+           v["cost_per_task_s"] * 1e3] for k, v in over.items()]),
+        ("Where one scenario's time goes (1 process, profiled)", ["part", "share"],
+         [[k, v] for k, v in prof.items()]),
+        ("Projection: 10^6-scenario Monte-Carlo on 100 cores",
+         ["core-s / scenario", "chunk", "tasks", "task overhead [ms]", "projected wall [h]"],
+         [[mc_core_s, chunk, tasks, d_over * 1e3, proj / 3600]]),
+    ]
+    write("exec", out, tables)
+    print("assumptions: " + "; ".join(projection["assumptions"]))
+
+
+if __name__ == "__main__":
+    main()

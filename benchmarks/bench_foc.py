@@ -36,7 +36,7 @@ from _common import write  # noqa: E402
 
 from gpcdrive import config as cfg  # noqa: E402
 from gpcdrive.sim import foc_kernel as fk  # noqa: E402
-from gpcdrive.sim.foc_sim import build_foc_scenario, machine  # noqa: E402
+from gpcdrive.sim.foc_sim import FOCPackedRun, build_foc_run  # noqa: E402
 
 SCENARIO = ["plant.backlash_deg=2.52", "sim.w0=40", "sim.load_steps=[[0.5, 3.0]]"]
 
@@ -57,6 +57,12 @@ def _steps_profile(t_sim: float) -> list[str]:
     # 40 -> 50 -> 40 rad/s every second: the limit, the backlash and the load all act
     pairs = [[float(t) + 0.01, 50.0 if t % 2 == 0 else 40.0] for t in range(int(t_sim))]
     return [f"sim.t_end={t_sim}", f"sim.steps={pairs}"]
+
+
+def build_foc_scenario(c: cfg.Config) -> FOCPackedRun:
+    """The packed kernel arguments of ``c``'s FOC run (as Config.simulate packs them)."""
+    dc = c.with_overrides({"sim.drive": "foc"})
+    return build_foc_run(dc.foc_drive(), dc.controller(), dc.scenario())
 
 
 def bench_gpcdrive(t_sim: float, repeat: int, substeps: list[int],
@@ -92,7 +98,7 @@ def _import_motulator(path: str | None):
 
 def bench_motulator(mods, fs: float, t_stop: float) -> dict[str, float]:
     model, control, utils = mods
-    m = machine(cfg.load())
+    m = cfg.load().machine()
     ig = m.inverse_gamma
     par = utils.InductionMachineInvGammaPars(n_p=m.pole_pairs, R_s=ig["R_s"], R_R=ig["R_R"],
                                              L_sgm=ig["L_sigma"], L_M=ig["L_M"])

@@ -28,11 +28,16 @@ from _common import best_of, write
 import gpcdrive.config as cfg
 from gpcdrive.control import kernels as ck
 from gpcdrive.sim import kernels as sk
+from gpcdrive.sim.simulate import PackedRun, pack_two_mass
 from gpcdrive.studies.batch import grid, run_batch
-from gpcdrive.sim.simulate import build_scenario, simulate
 
 TARGETS = {"steps_per_s_a": 2_000_000, "batch_10k_s": 30.0}
 FIG7 = {"plant.backlash_deg": 2.52, "sim.substeps": 10, "control.fs": 3000.0}
+
+
+def build_scenario(c: cfg.Config) -> PackedRun:
+    """The packed kernel arguments of ``c``'s two-mass run (as Config.simulate packs them)."""
+    return pack_two_mass(c.mechanics(), c.controller(), c.scenario())
 
 
 def kernel_rate(c: cfg.Config, repeat: int) -> float:
@@ -93,8 +98,8 @@ def python_control_side_by_side(n_steps: int, repeat: int) -> dict[str, float]:
         res["ct"] = control.input_output_response(sys_, T, U, x0)
 
     t_ct = best_of(run_ct, repeat=repeat)
-    r = simulate(c)
-    t_k = best_of(lambda: simulate(c), repeat=max(repeat, 5))
+    r = c.simulate()
+    t_k = best_of(lambda: c.simulate(), repeat=max(repeat, 5))
     sc_rate = kernel_rate(c, max(repeat, 5))
     y_ct = np.asarray(res["ct"].outputs).ravel()
     return {
@@ -112,10 +117,10 @@ def python_control_side_by_side(n_steps: int, repeat: int) -> dict[str, float]:
 def jit_times() -> dict[str, float]:
     """Seconds for import + first simulate() in a fresh process: cold (empty cache) and warm."""
     code = ("import time; t = time.perf_counter(); import gpcdrive.config as c; "
-            "from gpcdrive.sim.simulate import simulate; t1 = time.perf_counter(); "
-            "simulate(c.load().with_overrides({'sim.t_end': 0.01, 'sim.steps': [[0.0, 40.0]]}));"
-            "simulate(c.load().with_overrides({'sim.t_end': 0.01, 'sim.steps': [[0.0, 40.0]],"
-            " 'sim.controller': 'pi'})); print(t1 - t, time.perf_counter() - t1)")
+            "import gpcdrive.sim.simulate; t1 = time.perf_counter(); "
+            "c.load().with_overrides({'sim.t_end': 0.01, 'sim.steps': [[0.0, 40.0]]}).simulate();"
+            "c.load().with_overrides({'sim.t_end': 0.01, 'sim.steps': [[0.0, 40.0]],"
+            " 'sim.controller': 'pi'}).simulate(); print(t1 - t, time.perf_counter() - t1)")
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NUMBA_CACHE_DIR=tmp)
@@ -168,7 +173,7 @@ def main() -> None:
         c = cfg.load().with_overrides({**FIG7, "sim.t_end": t_end, **extra})
         kr = kernel_rate(c, rep)
         n = int(round(t_end * 3000)) + 1
-        te = best_of(lambda c=c: simulate(c), repeat=rep)
+        te = best_of(lambda c=c: c.simulate(), repeat=rep)
         rates[label] = {"kernel_steps_per_s": kr, "simulate_steps_per_s": n / te}
         rows_a.append([label, kr / 1e6, n / te / 1e6, 1e9 / kr])
     a = rates["GPC, backlash 2.52°, deadtime"]["kernel_steps_per_s"]

@@ -9,7 +9,7 @@ from click.testing import CliRunner
 
 import gpcdrive.config as cfg
 from gpcdrive.cli.main import cli
-from gpcdrive.errors import ConfigError
+from gpcdrive.errors import ConfigError, ParameterError
 from gpcdrive.sim import simulate as simmod
 from gpcdrive.studies.batch import grid, run_batch, scenario_metrics
 
@@ -121,7 +121,7 @@ def test_batch_parallel_equals_sequential():
     assert seq == par
     assert len({json.dumps(r["steps"]) for r in seq}) == 8  # all scenarios differ
     # one row equals a direct run of the same configuration
-    direct = simmod.simulate(base.with_overrides(scen[3])).metrics()
+    direct = base.with_overrides(scen[3]).simulate().metrics()
     assert seq[3]["iae"] == direct["iae"] and seq[3]["steps"] == direct["steps"]
 
 
@@ -136,19 +136,24 @@ def test_batch_rejects_bad_scenario_before_running():
 def test_j_load_ratio_is_model_mismatch():
     """The controller stays designed for the configured plant; only the simulated one changes."""
     c = cfg.load().with_overrides({"sim.J_load_ratio": 1.5})
-    assert simmod.simulated_plant(c).J_load == pytest.approx(1.5 * c.plant().J_load)
-    sc = simmod.build_scenario(c)
-    sc_nom = simmod.build_scenario(cfg.load())
+    assert c.mechanics().params.J_load == pytest.approx(1.5 * c.plant().J_load)
+    nom = cfg.load()
+    sc = simmod.pack_two_mass(c.mechanics(), c.controller(), c.scenario())
+    sc_nom = simmod.pack_two_mass(nom.mechanics(), nom.controller(), nom.scenario())
     np.testing.assert_array_equal(sc.coef, sc_nom.coef)
     assert sc.mp[1] == pytest.approx(1.5 * sc_nom.mp[1])
 
 
-def test_unregistered_drive_is_a_config_error(monkeypatch):
-    import gpcdrive.sim.foc_sim  # noqa: F401  (registered; then removed for this test)
-
-    monkeypatch.delitem(simmod.DRIVES, "foc", raising=False)
-    with pytest.raises(ConfigError, match="sim.drive = 'foc' not available"):
-        simmod.simulate(cfg.load().with_overrides({"sim.drive": "foc"}))
+def test_unknown_plant_or_controller_object_is_a_parameter_error():
+    """The object API dispatches on the plant's and controller's types; anything else is
+    named with the allowed types (the config path can only build the known ones)."""
+    c = cfg.load()
+    with pytest.raises(ParameterError, match="plant = .* allowed a TwoMassParams"):
+        simmod.simulate("two_mass", c.design(), c.scenario())
+    with pytest.raises(ParameterError, match="controller = .* allowed a GPCDesign"):
+        simmod.simulate(c.plant(), 3.0, c.scenario())
+    with pytest.raises(ParameterError, match="scenario = "):
+        simmod.simulate(c.plant(), c.design(), c.data)
 
 
 def test_batch_checks_combinations_not_single_keys():

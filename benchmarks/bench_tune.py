@@ -7,8 +7,12 @@ Measured in one run, side by side:
 * per-candidate cost of the two stages (analysis only: design + poles + sensitivities of every
   plant of the set; full: + 6 time simulations), in this process;
 * the same coarse batch on 1 worker (in-process) and on 2 worker processes (speed-up);
-* the default search of the kiel2010 preset (``[tune]`` defaults: 2048 Sobol points + 150
-  refinement candidates, then re-verification) on 2 workers — target <= 60 s.
+* side by side on 2 workers: the GPC-only search + re-verification of the paper's structure
+  (:func:`gpcdrive.tune.search.tune`, the tuner before issue #14) and the default
+  ``gpcdrive tune`` (:func:`gpcdrive.tune.duel.tune`: PI search, GPC search over the open
+  structures, duel refinement, re-verification of both fronts) — target <= 60 s for the
+  latter, PI search included. The 1-min load average is recorded before and after: the
+  machine is shared.
 """
 
 from __future__ import annotations
@@ -22,7 +26,10 @@ from _common import best_of, write
 
 from gpcdrive import config as cfg
 from gpcdrive.tune import TuneProblem, TuneSpec, evaluate, search, tune
+from gpcdrive.tune.pi_tune import baseline_candidate, evaluate_pi
 from gpcdrive.tune.search import sobol_candidates
+from gpcdrive.tune.search import tune as tune_gpc_only
+from gpcdrive.tune.spec import SearchSpace
 
 TARGET_S = 60.0
 
@@ -53,12 +60,16 @@ def main() -> None:
                                  S_yn_peak_db_max=None), problem.space, problem.n_freq)
     r = evaluate(feasible, loose)
     t_full = best_of(lambda: evaluate(feasible, loose), repeat=5)
+    pi0 = baseline_candidate(loose)
+    evaluate_pi(pi0, loose)
+    t_pi = best_of(lambda: evaluate_pi(pi0, loose), repeat=5)
     n_runs = len(loose.simulation_cases())
-    stage_rows = [["analysis only (design, poles, S_un/S_yn on 5 plants)", t_ana * 1e3],
-                  [f"analysis + simulations (stage reached: {r['stage']}, {n_runs} runs of "
-                   f"{2 * problem.hold_s:g} s)", t_full * 1e3]]
+    stage_rows = [["GPC analysis only (design, poles, S_un/S_yn on 5 plants)", t_ana * 1e3],
+                  [f"GPC analysis + simulations (stage reached: {r['stage']}, {n_runs} runs of "
+                   f"{2 * problem.hold_s:g} s)", t_full * 1e3],
+                  [f"PI analysis + simulations (same {n_runs} runs)", t_pi * 1e3]]
 
-    n_cmp = 128 if args.quick else 512
+    n_cmp = 128 if args.quick else 256
     scal = {}
     t0 = time.perf_counter()
     rec = search(problem, n_samples=n_cmp, refine_budget=0, workers=1)
@@ -73,30 +84,61 @@ def main() -> None:
     speedup = scal[1][0] / scal[2][0]
     scal_rows = [[w, n, s, n / s] for w, (s, n) in scal.items()]
 
+    # side by side: the GPC-only tuner on the paper's structure, then the default duel
+    paper_space = SearchSpace(**{**{f: getattr(problem.space, f) for f in (
+        "Np_min", "Np_max", "Nu_max", "lam_min", "lam_max", "delta", "tau_min", "tau_max",
+        "T_order_max")}})
+    paper_problem = TuneProblem(c.data, problem.uncertainty, problem.spec, paper_space,
+                                problem.n_freq)
+    load0 = os.getloadavg()[0]
+    started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    t0 = time.perf_counter()
+    g = tune_gpc_only(paper_problem, n_samples=n_samples, refine_budget=budget,
+                      n_starts=t["refine_starts"], seed=t["seed"], workers=2,
+                      verify_points=c["analysis"]["ratio_points"], max_pareto=t["max_pareto"])
+    wall_gpc = time.perf_counter() - t0
     t0 = time.perf_counter()
     s = tune(problem, n_samples=n_samples, refine_budget=budget, n_starts=t["refine_starts"],
              seed=t["seed"], workers=2, verify_points=c["analysis"]["ratio_points"],
-             max_pareto=t["max_pareto"])
+             max_pareto=t["max_pareto"], pi_samples=64 if args.quick else t["pi_samples"],
+             pi_refine_budget=20 if args.quick else t["pi_refine_budget"],
+             duel_budget=20 if args.quick else t["duel_budget"])
     wall = time.perf_counter() - t0
     st = s["settings"]
+    duel_keys = ("settling_time_s", "min_damping_over_set", "peak_shaft_torque_Nm",
+                 "S_un_peak_db", "S_yn_peak_db", "CS_peak_db", "S_peak_db",
+                 "max_pole_magnitude_over_set")
     summary = {
         "quick": args.quick,
+        "started_utc": started,
+        "load_average_1min_at_start": load0,
         "load_average_1min_at_end": os.getloadavg()[0],
         "warm_up_s": warm_s,
-        "per_candidate_ms": {"analysis_only": t_ana * 1e3, "full": t_full * 1e3},
+        "per_candidate_ms": {"analysis_only": t_ana * 1e3, "full": t_full * 1e3,
+                             "pi_full": t_pi * 1e3},
         "scaling": {str(w): {"wall_s": v[0], "candidates": v[1]} for w, v in scal.items()},
         "speedup_2_workers": speedup,
         "pool_start_s": pool_start_s,
+        "gpc_only_paper_structure": {"wall_time_s": wall_gpc,
+                                     "candidates_evaluated": g["candidates_evaluated"],
+                                     "found": g["found"]},
         "default_search": {
             "samples": n_samples, "refine_budget": budget,
             "candidates_evaluated": s["candidates_evaluated"],
+            "pi_candidates_evaluated": s["pi_candidates_evaluated"],
+            "duel_candidates_evaluated": s["duel_candidates_evaluated"],
             "candidates_feasible": s["candidates_feasible"],
-            "search_time_s": s["search_time_s"], "wall_time_s": wall,
+            "search_time_s": s["search_time_s"], "pi_search_time_s": s["pi_search_time_s"],
+            "wall_time_s": wall,
             "candidates_per_s": s["candidates_per_s"], "found": s["found"],
+            "dominates_pi": s["dominates_pi"], "choice": s["choice"],
             "settings": st,
             **{k: s[k] for k in ("max_pole_magnitude_over_set", "min_damping_over_set",
                                  "overshoot_pct", "settling_time_s", "peak_shaft_torque_Nm",
                                  "S_un_peak_db", "S_yn_peak_db")},
+            "pi_tuned": {k: s["pi_tuned"][k] for k in duel_keys},
+            "pi_tuned_parameters": s["pi_tuned"]["parameters"],
+            "pi_baseline": {k: s["pi_baseline"][k] for k in duel_keys},
         },
         "target_wall_s": TARGET_S,
         "met": wall <= TARGET_S,
@@ -109,16 +151,24 @@ def main() -> None:
         (f"Coarse stage, {n_cmp} Sobol candidates, side by side (pool started and warmed "
          f"beforehand: {pool_start_s:.2f} s, not included)",
          ["workers", "candidates", "wall [s]", "candidates/s"], scal_rows),
-        ("Default search (kiel2010, [tune] defaults), 2 workers",
-         ["samples", "refine budget", "evaluated", "feasible", "search [s]",
-          "total incl. re-verification [s]", "candidates/s", "target [s]", "met"],
-         [[n_samples, budget, s["candidates_evaluated"], s["candidates_feasible"],
-           s["search_time_s"], wall, s["candidates_per_s"], TARGET_S, wall <= TARGET_S]]),
-        ("Chosen design", ["Np", "Nu", "lam", "delta", "tau", "n", "max|z|", "zeta_min",
-                           "settling [s]", "overshoot [%]", "S_un peak [dB]"],
-         [[st["Np"], st["Nu"], st["lam"], st["delta"], st["tau"], st["T_order"],
-           s["max_pole_magnitude_over_set"], s["min_damping_over_set"], s["settling_time_s"],
-           s["overshoot_pct"], s["S_un_peak_db"]]]),
+        (f"Side by side on 2 workers, started {started} (1-min load {load0:.2f} before, "
+         f"{load:.2f} after)",
+         ["run", "samples", "evaluated (GPC / PI)", "wall incl. re-verification [s]",
+          "target [s]", "met"],
+         [["GPC only, paper's structure (tuner before #14)", n_samples,
+           f"{g['candidates_evaluated']} / -", wall_gpc, "-", "-"],
+          ["default gpcdrive tune: PI + GPC (open structures) + duel", n_samples,
+           f"{s['candidates_evaluated']} / {s['pi_candidates_evaluated']}", wall, TARGET_S,
+           wall <= TARGET_S]]),
+        ("Default tune: stage times", ["PI search [s]", "GPC search [s]", "total [s]"],
+         [[s["pi_search_time_s"], s["search_time_s"], wall]]),
+        ("The duel (verified, worst case over the set)",
+         ["controller", *duel_keys],
+         [[name, *(v[k] for k in duel_keys)] for name, v in
+          (("chosen GPC", s), ("tuned PI", s["pi_tuned"]), ("PI baseline", s["pi_baseline"]))]),
+        ("Chosen design", ["Np", "Nu", "N1", "T", "prefilter [Hz]", "dominates_pi", "choice"],
+         [[st["Np"], st["Nu"], st["N1"], " ".join(f"{x:.4g}" for x in st["T"]),
+           st["prefilter_hz"], s["dominates_pi"], s["choice"]]]),
     ])
 
 

@@ -10,6 +10,7 @@ from click.testing import CliRunner
 import gpcdrive as g
 from gpcdrive import config as cfg
 from gpcdrive.cli.main import cli
+from gpcdrive.report.tune_report import verdict_text
 
 TINY = ["--set", "tune.samples=16", "--set", "tune.refine_budget=6", "--set",
         "tune.refine_starts=1", "--set", "tune.ratio_points=2", "--set",
@@ -55,6 +56,17 @@ def test_json_keys(json_run):
             ("S_un_peak_db", 1), ("S_yn_peak_db", 1)]
     assert d["dominates_pi"] == all(s * d[k] < s * d[p][k] for k, s in keys
                                     for p in ("pi_tuned", "pi_baseline"))
+    # ... and so is every "stays ahead" of the verdict: exactly the figures where the PI's
+    # printed value is better or equal, with the printed difference
+    text = verdict_text(d)
+    for p in ("pi_tuned", "pi_baseline"):
+        ahead = [k for k, s in keys if not s * d[k] < s * d[p][k]]
+        assert d["duel"]["rivals"][p]["ahead"] == ahead
+        for k, s in keys:
+            assert np.isclose(d["duel"]["rivals"][p]["margins"][k], s * (d[p][k] - d[k]))
+    assert ("DOMINATES" in text) == d["dominates_pi"]
+    cross = d["fronts_cross_check"]
+    assert cross["pi_members_beaten_by_a_gpc"] <= cross["pi_verified"]
 
 
 def test_out_writes_report(tmp_path):

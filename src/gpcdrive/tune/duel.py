@@ -292,6 +292,21 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
     rivals = {"pi_tuned": v_pi, "pi_baseline": v_base}
     duel = pa.verdict(chosen, rivals)
     duel_std = pa.verdict(chosen, rivals, pa.STANDARD_KEYS)
+    # front against front (verified members): how many PI members some GPC beats on all
+    # five figures, and the other way round — the evidence behind "no dominating GPC"
+    g_pass = [v for v in g_checked if v["meets_spec"]]
+    p_pass = [v for v in pi_checked if v["meets_spec"]]
+    cross = {
+        "pi_members_beaten_by_a_gpc": sum(any(pa.dominates_all(g, p) for g in g_pass)
+                                          for p in p_pass),
+        "gpc_members_beaten_by_a_pi": sum(any(pa.dominates_all(p, g) for p in p_pass)
+                                          for g in g_pass),
+        "pi_verified": len(p_pass), "gpc_verified": len(g_pass),
+        "best_gpc": {k: min(pa.duel_vector(g, (k,))[0] for g in g_pass) * pa.DUEL_SENSE[k]
+                     for k in (*pa.DUEL_KEYS, "CS_peak_db", "S_peak_db")} if g_pass else {},
+        "best_pi": {k: min(pa.duel_vector(p, (k,))[0] for p in p_pass) * pa.DUEL_SENSE[k]
+                    for k in (*pa.DUEL_KEYS, "CS_peak_db", "S_peak_db")} if p_pass else {},
+    }
     counts: dict[str, int] = {}
     for r in rec["results"]:
         for k in r["reasons"]:
@@ -303,6 +318,7 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
         "dominates_pi": bool(duel["dominates"]),
         "duel": duel,
         "duel_standard_forms": duel_std,
+        "fronts_cross_check": cross,
         "choice": how,
         "pi_tuned": summary(v_pi, problem),
         "pi_baseline": summary(v_base, problem),

@@ -64,6 +64,15 @@ def test_cli_sweep_and_montecarlo_with_scheduler_print_the_same(dask_cluster):
     assert a == b
 
 
+def test_analyze_tuning_sweeps_on_dask_equal_local(dask_cluster):
+    args = ["analyze", "--tune", "delta=0.4,5", "--simulate", "--json", "--set",
+            "analysis.freq_points=64", "--set", "analysis.ratio_points=3"]
+    loc = CliRunner().invoke(cli, args)
+    dsk = CliRunner().invoke(cli, [*args, "--scheduler", dask_cluster.address])
+    assert loc.exit_code == 0 and dsk.exit_code == 0, loc.output + dsk.output
+    assert dsk.stdout == loc.stdout
+
+
 def test_worker_killed_mid_run_loses_no_result(dask_cluster):
     base = cfg.load(overrides=SHORT)
     spec = {"sim.J_load_ratio": [0.6 + 0.01 * k for k in range(60)],

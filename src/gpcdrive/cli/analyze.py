@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import io
 import sys
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +34,12 @@ from gpcdrive.cli.common import (
     output_options,
     output_set,
     prepare_out_dir,
+)
+from gpcdrive.cli.execopts import (
+    check_workers,
+    executor_options,
+    open_executor,
+    scheduler_address,
 )
 from gpcdrive.config import Config
 from gpcdrive.design.gpc import GPCDesign
@@ -160,16 +167,21 @@ def _text(s: dict[str, Any]) -> str:
                    "(and, with --out, their step responses overlaid).")
 @click.option("--require-robust", is_flag=True,
               help="Exit 1 unless every J_load ratio of the grid is stable.")
+@executor_options
 @handle_errors
 def analyze(config_path: str | None, preset: str | None, overrides: tuple[str, ...],
             as_json: bool, out_dir: str | None, quiet: bool, tune: tuple[str, ...],
-            simulate: bool, require_robust: bool) -> None:
+            simulate: bool, require_robust: bool, scheduler: str | None,
+            workers: int | None) -> None:
     """Sensitivity functions (Fig. 4), robustness against J_load and other plant variations
     (Fig. 6), tuning sweeps (Figs. 8-9) of a configured GPC design."""
     c = load_config(config_path, preset, overrides)
     sweeps = [parse_tune(t) for t in tune]
     out = prepare_out_dir(out_dir)
-    study = analysis_study(c, sweeps, simulate=simulate)
+    check_workers(workers)
+    addr = scheduler_address(c, scheduler)  # the tuning sweeps fan out (one task per value)
+    with (open_executor(c, addr, workers) if addr or workers else nullcontext()) as ex:
+        study = analysis_study(c, sweeps, simulate=simulate, executor=ex)
     d, sens, rob, tables, s = (study.design, study.sensitivity, study.robustness, study.tables,
                                study.summary)
     if out is not None:

@@ -68,7 +68,7 @@ def ratio_grid(c: Config) -> np.ndarray:
 
 
 def analysis_study(c: Config, sweeps: Sequence[tuple[str, Sequence[float]]] = (),
-                   simulate: bool = False) -> AnalysisStudy:
+                   simulate: bool = False, executor: Any = None) -> AnalysisStudy:
     """Design, sensitivities, J_load robustness, tuning sweeps and summary of ``c``.
 
     Parameters
@@ -80,6 +80,9 @@ def analysis_study(c: Config, sweeps: Sequence[tuple[str, Sequence[float]]] = ()
         ``[("delta", [0.4, 1, 5])]``.
     simulate : bool
         Add the step metrics of a closed-loop simulation to each sweep.
+    executor : Executor, optional
+        Where the tuning sweeps' redesigns and simulations run (one task per value; local
+        pool or Dask, :func:`gpcdrive.exec.make_executor`); default: in this process.
 
     Returns
     -------
@@ -97,7 +100,7 @@ def analysis_study(c: Config, sweeps: Sequence[tuple[str, Sequence[float]]] = ()
     a = c["analysis"]
     sens = sensitivities(d.rst, n_freq=a["freq_points"])
     rob = load_ratio_sweep(d, c.plant(), ratio_grid(c), n_freq=a["freq_points"])
-    tables = [tuning_sweep(c, p, v, simulate=simulate) for p, v in sweeps]
+    tables = [tuning_sweep(c, p, v, simulate=simulate, executor=executor) for p, v in sweeps]
     return AnalysisStudy(d, sens, rob, tables, analyze_summary(c, d, sens, rob, tables))
 
 

@@ -154,22 +154,34 @@ def simulation_metrics(config: Config, design: GPCDesign) -> dict[str, Any]:
     }
 
 
+def tuning_row(config_data: dict[str, Any], param: str, value: float, simulate: bool,
+               robustness: bool) -> dict[str, Any]:
+    """One row of :func:`tuning_sweep` (a pure task: a validated config dict in, a row out)."""
+    c = swept_config(Config(config_data), param, value)
+    d = c.design(warn_unstable=False)
+    row = design_analysis(c, d, robustness=robustness)
+    if simulate:
+        row.update(simulation_metrics(c, d))
+    return row
+
+
 def tuning_sweep(config: Config, param: str, values: Sequence[float], *,
-                 simulate: bool = False, robustness: bool = True) -> TuningTable:
+                 simulate: bool = False, robustness: bool = True,
+                 executor: Any = None) -> TuningTable:
     """Redesign for every value of ``param`` (``delta``, ``lam``, ``Np``, ``Nu``, ``tau``,
-    ``n``) and tabulate analysis (and, with ``simulate``, step-response) columns."""
+    ``n``) and tabulate analysis (and, with ``simulate``, step-response) columns; with an
+    ``executor`` (:func:`gpcdrive.exec.make_executor`: local pool or Dask) one task per
+    value, the same rows in the same order."""
     vals = list(values)
     if not vals:
         raise ParameterError("values", vals, "at least one value")
     cols = ANALYSIS_COLUMNS + (SIM_COLUMNS if simulate else ())
-    rows = []
-    for v in vals:
-        c = swept_config(config, param, v)
-        d = c.design(warn_unstable=False)
-        row = design_analysis(c, d, robustness=robustness)
-        if simulate:
-            row.update(simulation_metrics(c, d))
-        rows.append(row)
+    if executor is None:
+        rows = [tuning_row(config.data, param, v, simulate, robustness) for v in vals]
+    else:
+        futs = [executor.submit(tuning_row, config.data, param, v, simulate, robustness)
+                for v in vals]
+        rows = [f.result() for f in futs]
     return TuningTable(param=param, values=[float(v) for v in vals], columns=cols, rows=rows)
 
 

@@ -258,6 +258,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
                                "are left out of the fit", lo=0.0, hi=1.0, hi_open=True),
         "dead_time": _choice("estimate", "loop delay beyond the ZOH: estimated (fractional "
                              "samples) or fixed at control.dead_time", "estimate", "config"),
+        "current_lag": _choice("estimate", "first-order lag of the closed current loop in "
+                               "the fitted model: estimated, or none", "estimate", "none"),
         "validation_fraction": Field("float", 0.2, "share of the record (whole periods if "
                                      "periodic) kept out of the estimation for the NRMSE",
                                      lo=0.0, lo_open=True, hi=0.5),

@@ -29,7 +29,7 @@ def test_fit_recovers_the_parameters_of_an_exact_response(p, delay):
     G = zoh_frf(p, f, Ts, delay * Ts)
     est = FRFEstimate(f, G, np.full(f.size, 0.999), np.ones(f.size), G, 8, "periodic", 1.0)
     th, cov, info = fit_frf(est, np.ones(f.size, bool), p.k_T, Ts, None, 1.5)
-    q, dl = plant_of(th, p.k_T)
+    q, dl, _ = plant_of(th, p.k_T)
     for k in ("J_drive", "J_load", "c_T", "d_T"):
         assert getattr(q, k) == pytest.approx(getattr(p, k), rel=1e-6), k
     assert dl == pytest.approx(delay, abs=1e-6)
@@ -66,8 +66,10 @@ def test_realistic_closed_loop_multisine(realistic_multisine):
     res = identify(data, config.load())
     _within_targets(_errors(res, c_true.plant()))
     assert res.fit["nrmse_validation"] < 0.15
-    # the lag 1/(2 pi 500 Hz) = 0.95 samples appears as extra delay on top of d = 1
-    assert 1.6 < res.delay_s / data.Ts < 2.3
+    # the fitted current loop: the simulated d = 1 sample of dead time and the first-order lag
+    # 1/(2 pi sim.current_bandwidth_hz) = 1/(2 pi 500 Hz) = 0.318 ms
+    assert res.delay_s / data.Ts == pytest.approx(1.0, abs=0.15)
+    assert res.lag_s == pytest.approx(1 / (2 * np.pi * 500.0), rel=0.15)
     assert res.warnings == []
 
 

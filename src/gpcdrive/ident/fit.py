@@ -11,8 +11,9 @@
 2. **split**: the last ``ident.validation_fraction`` of the record (whole periods) is kept for
    validation; the first period is a transient;
 3. **frequency response** with r as instrument (:mod:`gpcdrive.ident.frf`);
-4. **fit** of J_drive, J_load, c_T, d_T and the loop delay (or delay fixed at
-   ``control.dead_time``) to ln G at the bins with coherence >= ``ident.coherence_min``,
+4. **fit** of J_drive, J_load, c_T, d_T, the loop delay (or delay fixed at
+   ``control.dead_time``) and the current loop's first-order lag (``ident.current_lag``:
+   estimated, or none) to ln G at the bins with coherence >= ``ident.coherence_min``,
    each residual (ln-magnitude and phase) weighted by its inverse variance (1 - γ²)/(2 n γ²);
    ``scipy.optimize.least_squares`` from starts read off the response (rigid-body asymptote,
    peak and notch of |G| ω), k_T from ``plant.k_T``;
@@ -85,6 +86,8 @@ class IdentResult:
         ``t_s``, ``w_meas``, ``w_model`` of the validation segment (trend removed).
     Ts : float
         Sampling time of the data (s).
+    lag_s : float
+        Fitted current-loop lag (s; 0 with ``ident.current_lag = "none"``).
     """
 
     plant: TwoMassParams
@@ -96,11 +99,12 @@ class IdentResult:
     warnings: list = field(default_factory=list)
     validation: dict = field(default_factory=dict)
     Ts: float = 1 / 3000
+    lag_s: float = 0.0
 
     def G_fit(self, f_hz: np.ndarray | None = None) -> np.ndarray:
         """Fitted response at ``f_hz`` (default: the measured bins)."""
         f = self.frf.f_hz if f_hz is None else f_hz
-        return zoh_frf(self.plant, f, self.Ts, self.delay_s)
+        return zoh_frf(self.plant, f, self.Ts, self.delay_s, self.lag_s)
 
     def summary(self) -> dict:
         """The JSON object of ``gpcdrive identify --json`` (without the tune set)."""
@@ -108,6 +112,7 @@ class IdentResult:
         return {
             "plant": {"J_drive": p.J_drive, "J_load": p.J_load, "c_T": p.c_T, "d_T": p.d_T},
             "k_T": p.k_T, "delay_s": self.delay_s, "delay_samples": self.delay_s / self.Ts,
+            "current_lag_s": self.lag_s,
             "resonance_hz": p.resonance_hz, "antiresonance_hz": p.antiresonance_hz,
             "ci95": {k: [float(v[0]), float(v[1])] for k, v in self.ci95.items()},
             "fit": self.fit, "warnings": list(self.warnings),
@@ -189,10 +194,25 @@ def _lowest_excited(data: ExperimentData) -> float:
     return float(max(f_lo, 4.0 / data.duration_s))
 
 
-def initial_guesses(frf: FRFEstimate, mask: np.ndarray, k_T: float, delay0: float
-                    ) -> list[np.ndarray]:
-    """Starting vectors read off the response: |G| ω (= k_T/J_total below the antiresonance)
-    gives J_total; its peak and notch the resonance and antiresonance; ζ = 0.005, 0.02, 0.08.
+def _guess_from(f_a: float, f_r: float, J_tot: float, k_T: float, delay0: float
+                ) -> list[np.ndarray]:
+    f_a = min(f_a, 0.98 * f_r)
+    Jd = J_tot * (f_a / f_r) ** 2
+    Jl = max(J_tot - Jd, 1e-3 * J_tot)
+    c = Jl * (2 * np.pi * f_a) ** 2
+    w_r = 2 * np.pi * f_r
+    return [theta_of(TwoMassParams(Jd, Jl, c, max(2 * z * c / w_r, D_T_FLOOR), k_T), delay0,
+                     LAG0) for z in (0.005, 0.02, 0.08)]
+
+
+def initial_guesses(frf: FRFEstimate, mask: np.ndarray, k_T: float, delay0: float,
+                    Ts: float, prior: TwoMassParams | None = None) -> list[np.ndarray]:
+    """Starting vectors read off the response, each with ζ = 0.005, 0.02, 0.08.
+
+    |G| ω (= k_T/J_total below the antiresonance) gives J_total. Resonance and antiresonance
+    from (a) the peak of |G| ω and the notch below it, (b) the band where the phase, with the
+    delay ``delay0`` + 1/2 sample taken out, lies above 0 (+90° between antiresonance and
+    resonance, -90° elsewhere: robust when the bins miss a sharp peak), (c) ``prior``.
     """
     f, G = frf.f_hz[mask], frf.G[mask]
     m = np.abs(G) * 2 * np.pi * f
@@ -200,29 +220,43 @@ def initial_guesses(frf: FRFEstimate, mask: np.ndarray, k_T: float, delay0: floa
     f_r = f[k_r]
     below = np.flatnonzero(f < f_r)
     f_a = f[below[np.argmin(m[below])]] if below.size else f_r / 1.5
-    f_a = min(f_a, 0.95 * f_r)
-    low = f < 0.5 * f_a
+    low = f < 0.5 * min(f_a, f_r)
     J_tot = k_T / float(np.median(m[low] if low.sum() >= 3 else m[:3]))
-    Jd = J_tot * (f_a / f_r) ** 2
-    Jl = max(J_tot - Jd, 1e-3 * J_tot)
-    c = Jl * (2 * np.pi * f_a) ** 2
-    w_r = 2 * np.pi * f_r
-    out = []
-    for zeta in (0.005, 0.02, 0.08):
-        p = TwoMassParams(Jd, Jl, c, max(2 * zeta * c / w_r, D_T_FLOOR), k_T)
-        out.append(theta_of(p, delay0))
+    out = _guess_from(f_a, f_r, J_tot, k_T, delay0)
+    ph = np.angle(G * np.exp(2j * np.pi * f * (delay0 + 0.5) * Ts))
+    up = ph > 0
+    if up.any():  # the longest run of bins with a positive phase
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], up.astype(int), [0]])))
+        runs = edges.reshape(-1, 2)
+        i0, i1 = runs[int(np.argmax(runs[:, 1] - runs[:, 0]))]
+        fa2 = 0.5 * (f[i0] + f[max(i0 - 1, 0)])
+        fr2 = 0.5 * (f[i1 - 1] + f[min(i1, f.size - 1)])
+        if fr2 > fa2:
+            low2 = f < 0.5 * fa2
+            J2 = k_T / float(np.median(m[low2])) if low2.sum() >= 3 else J_tot
+            out += _guess_from(fa2, fr2, J2, k_T, delay0)
+    if prior is not None:
+        out.append(theta_of(prior.replace(k_T=k_T), delay0, LAG0))
     return out
 
 
-def _residuals(theta, f, G, sw, k_T, Ts, delay_fixed):
-    th = theta if delay_fixed is None else np.append(theta, delay_fixed)
-    p, q = plant_of(th, k_T)
-    e = np.log(zoh_frf(p, f, Ts, q * Ts) / G)
+LAG0 = 0.3
+"""Starting current-loop lag (samples) when it is estimated."""
+_LO = np.array([-30.0, -30.0, -30.0, math.log(D_T_FLOOR), 0.0, 0.0])
+_HI = np.array([30.0, 30.0, 30.0, 30.0, 50.0, 50.0])
+
+
+def _residuals(x, free, theta0, f, G, sw, k_T, Ts):
+    th = theta0.copy()
+    th[free] = x
+    p, q, lag = plant_of(th, k_T)
+    e = np.log(zoh_frf(p, f, Ts, q * Ts, lag * Ts) / G)
     return np.concatenate([sw * e.real, sw * e.imag])
 
 
 def fit_frf(frf: FRFEstimate, mask: np.ndarray, k_T: float, Ts: float,
-            delay_samples: float | None, delay0: float = 1.0
+            delay_samples: float | None, delay0: float = 1.0,
+            lag_samples: float | None = 0.0, prior: TwoMassParams | None = None
             ) -> tuple[np.ndarray, np.ndarray, dict]:
     """Weighted least-squares fit of the model to ``frf`` at ``mask``.
 
@@ -240,15 +274,19 @@ def fit_frf(frf: FRFEstimate, mask: np.ndarray, k_T: float, Ts: float,
         Fixed delay (samples) or None to estimate it.
     delay0 : float
         Starting delay (samples) when estimated.
+    lag_samples : float or None
+        Fixed current-loop lag (samples; 0: none) or None to estimate it.
+    prior : TwoMassParams, optional
+        One more starting point (e.g. the configured plant).
 
     Returns
     -------
     theta : ndarray
-        ``[ln J_drive, ln J_load, ln c_T, ln d_T, delay/Ts]``.
+        ``[ln J_drive, ln J_load, ln c_T, ln d_T, delay/Ts, lag/Ts]``.
     cov : ndarray
-        Covariance of theta (5 × 5; delay row/column zero if fixed).
+        Covariance of theta (6 × 6; rows/columns of fixed parameters zero).
     info : dict
-        ``cost``, ``reduced_chi2``, ``n_points``, ``nfev``.
+        ``cost``, ``reduced_chi2``, ``n_points``, ``nfev``, ``starts``.
 
     Example
     -------
@@ -264,46 +302,48 @@ def fit_frf(frf: FRFEstimate, mask: np.ndarray, k_T: float, Ts: float,
     f, G = frf.f_hz[mask], frf.G[mask]
     sw = 1.0 / np.sqrt(frf.log_variance()[mask])
     d0 = delay0 if delay_samples is None else delay_samples
-    starts = initial_guesses(frf, mask, k_T, d0)
-    lo = np.array([-30.0, -30.0, -30.0, math.log(D_T_FLOOR), 0.0])
-    hi = np.array([30.0, 30.0, 30.0, 30.0, 50.0])
-    if delay_samples is not None:
-        lo, hi = lo[:4], hi[:4]
+    starts = initial_guesses(frf, mask, k_T, d0, Ts, prior)
+    free = np.array([True, True, True, True, delay_samples is None, lag_samples is None])
     best = None
     for th0 in starts:
-        x0 = th0 if delay_samples is None else th0[:4]
-        x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
+        if delay_samples is not None:
+            th0[4] = delay_samples
+        th0[5] = LAG0 if lag_samples is None else lag_samples
+        lo, hi = _LO[free], _HI[free]
+        x0 = np.clip(th0[free], lo + 1e-9, hi - 1e-9)
         res = least_squares(_residuals, x0, bounds=(lo, hi), x_scale="jac",
-                            args=(f, G, sw, k_T, Ts, delay_samples), method="trf",
-                            max_nfev=400)
-        if best is None or res.cost < best.cost:
-            best = res
-    assert best is not None  # starts is never empty
-    m_res, n_par = best.fun.size, best.x.size
-    dof = max(m_res - n_par, 1)
-    chi2 = 2 * best.cost / dof
-    Jm = best.jac
-    cov_x = np.linalg.pinv(Jm.T @ Jm) * chi2
-    theta = best.x if delay_samples is None else np.append(best.x, delay_samples)
-    cov = np.zeros((5, 5))
-    cov[:n_par, :n_par] = cov_x
-    return theta, cov, {"cost": float(best.cost), "reduced_chi2": float(chi2),
-                        "n_points": int(f.size), "nfev": int(best.nfev)}
+                            args=(free, th0, f, G, sw, k_T, Ts), method="trf", max_nfev=400)
+        if best is None or res.cost < best[0].cost:
+            best = (res, th0)
+    if best is None:  # pragma: no cover - initial_guesses always returns starts
+        raise DataError("no starting point for the fit")
+    res, th0 = best
+    m_res, n_par = res.fun.size, res.x.size
+    chi2 = 2 * res.cost / max(m_res - n_par, 1)
+    cov_x = np.linalg.pinv(res.jac.T @ res.jac) * chi2
+    theta = th0.copy()
+    theta[free] = res.x
+    cov = np.zeros((6, 6))
+    cov[np.ix_(free, free)] = cov_x
+    return theta, cov, {"cost": float(res.cost), "reduced_chi2": float(chi2),
+                        "n_points": int(f.size), "nfev": int(res.nfev),
+                        "starts": len(starts)}
 
 
 def intervals(theta: np.ndarray, cov: np.ndarray, Ts: float) -> dict[str, tuple[float, float]]:
-    """95 % intervals: exp(θ ± 1.96 σ) for the log parameters, delay ± 1.96 σ (s), resonance
-    and antiresonance (Hz) by the delta method in logs."""
+    """95 % intervals: exp(θ ± 1.96 σ) for the log parameters, delay and lag ± 1.96 σ (s,
+    clipped at 0), resonance and antiresonance (Hz) by the delta method in logs."""
     sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
     out: dict[str, tuple[float, float]] = {}
     for k, name in enumerate(PARAM_NAMES[:4]):
         out[name] = (math.exp(theta[k] - Z95 * sd[k]), math.exp(theta[k] + Z95 * sd[k]))
-    out["delay_s"] = (max(0.0, (theta[4] - Z95 * sd[4]) * Ts), (theta[4] + Z95 * sd[4]) * Ts)
+    for k, name in ((4, "delay_s"), (5, "lag_s")):
+        out[name] = (max(0.0, (theta[k] - Z95 * sd[k]) * Ts), (theta[k] + Z95 * sd[k]) * Ts)
     Jd, Jl = math.exp(theta[0]), math.exp(theta[1])
     # ln w_r = 0.5 (ln c + ln(Jd + Jl) - ln Jd - ln Jl);  ln w_a = 0.5 (ln c - ln Jl)
-    g_r = 0.5 * np.array([Jd / (Jd + Jl) - 1, Jl / (Jd + Jl) - 1, 1, 0, 0])
-    g_a = 0.5 * np.array([0, -1, 1, 0, 0])
-    p, _ = plant_of(theta, 1.0)
+    g_r = 0.5 * np.array([Jd / (Jd + Jl) - 1, Jl / (Jd + Jl) - 1, 1, 0, 0, 0])
+    g_a = 0.5 * np.array([0, -1, 1, 0, 0, 0])
+    p = plant_of(theta, 1.0)[0]
     for name, g, f0 in (("resonance_hz", g_r, p.resonance_hz),
                         ("antiresonance_hz", g_a, p.antiresonance_hz)):
         s = math.sqrt(max(float(g @ cov @ g), 0.0))
@@ -311,10 +351,10 @@ def intervals(theta: np.ndarray, cov: np.ndarray, Ts: float) -> dict[str, tuple[
     return out
 
 
-def validate_time(plant: TwoMassParams, delay_s: float, data: ExperimentData, seg: slice
-                  ) -> tuple[float, dict]:
+def validate_time(plant: TwoMassParams, delay_s: float, lag_s: float, data: ExperimentData,
+                  seg: slice) -> tuple[float, dict]:
     """NRMSE of w_M on ``seg`` (see module docstring) and the detrended signals."""
-    y_model = simulate_output(plant, delay_s, data.Ts, data.i_sq_ref_A)
+    y_model = simulate_output(plant, delay_s, data.Ts, data.i_sq_ref_A, lag_s)
     t = data.t_s[seg]
     y, ym = data.w_M_rad_s[seg], y_model[seg]
     X = np.column_stack([np.ones_like(t), t - t[0]])
@@ -387,11 +427,15 @@ def identify(data: ExperimentData, config: Config) -> IdentResult:
                         f"ident.coherence_min)")
     d_cfg = config["control"]["dead_time"]
     fixed = float(d_cfg) if idc["dead_time"] == "config" else None
-    theta, cov, info = fit_frf(frf, used, config["plant"]["k_T"], Ts, fixed, d_cfg + 0.5)
-    plant, q = plant_of(theta, config["plant"]["k_T"])
+    lag_fixed = None if idc["current_lag"] == "estimate" else 0.0
+    theta, cov, info = fit_frf(frf, used, config["plant"]["k_T"], Ts, fixed, d_cfg + 0.5,
+                               lag_fixed, config.plant())
+    plant, q, lag = plant_of(theta, config["plant"]["k_T"])
     ci = intervals(theta, cov, Ts)
     if fixed is not None:
         ci["delay_s"] = (q * Ts, q * Ts)
+    if lag_fixed is not None:
+        ci["lag_s"] = (0.0, 0.0)
     # coherence around the fitted resonance
     near = band & (np.abs(frf.f_hz / plant.resonance_hz - 1) <= RESONANCE_BAND)
     coh_res = float(np.median(frf.coherence[near])) if near.any() else None
@@ -402,8 +446,8 @@ def identify(data: ExperimentData, config: Config) -> IdentResult:
         _warn(msgs, f"coherence around the resonance ({plant.resonance_hz:.4g} Hz) is "
               f"{coh_res:.3g} < ident.coherence_min = {idc['coherence_min']}: the resonance "
               f"estimate is unreliable")
-    nrmse, vsig = validate_time(plant, q * Ts, data, val)
-    G_fit = zoh_frf(plant, frf.f_hz[used], Ts, q * Ts)
+    nrmse, vsig = validate_time(plant, q * Ts, lag * Ts, data, val)
+    G_fit = zoh_frf(plant, frf.f_hz[used], Ts, q * Ts, lag * Ts)
     rel = np.abs(G_fit - frf.G[used]) / np.abs(frf.G[used])
     fit = {**info, "method": frf.method, "n_avg": frf.n_avg,
            "resolution_hz": frf.resolution_hz,
@@ -412,6 +456,6 @@ def identify(data: ExperimentData, config: Config) -> IdentResult:
            "coherence_at_resonance": coh_res, "frf_rel_error_median": float(np.median(rel)),
            "nrmse_validation": nrmse, "fit_pct_validation": 100.0 * (1.0 - nrmse),
            "validation_s": [float(data.t_s[val][0]), float(data.t_s[val][-1])],
-           "dead_time": idc["dead_time"], **sat,
+           "dead_time": idc["dead_time"], "current_lag": idc["current_lag"], **sat,
            "time_s": time.perf_counter() - t0}
-    return IdentResult(plant, q * Ts, ci, fit, frf, used, msgs, vsig, Ts)
+    return IdentResult(plant, q * Ts, ci, fit, frf, used, msgs, vsig, Ts, lag * Ts)

@@ -4,11 +4,13 @@ From the sampled q-current reference i_sq*(k) (held over each period) to the mot
 sampled at the period start, the two-mass plant ``k_T G(s)`` of eq. (3) gives exactly
 ``H_zoh(z) = C (z I - Φ)^-1 Γ`` (Φ = e^{A Ts}, Γ = ∫ e^{A t} B dt), which equals
 ``z^-1 B(z^-1)/A(z^-1)`` of :func:`gpcdrive.plant.discrete.discretize`. The current loop and
-PWM add a delay τ (s): ``H(e^{jωTs}) = H_zoh(e^{jωTs}) e^{-jωτ}``; with τ = d Ts this is the
-design model ``z^-(d+1) B/A`` exactly, a fractional τ approximates a fast current loop's lag.
+PWM add a delay τ (s) and, optionally, a first-order lag τ_c (s) of the closed current
+loop: ``H(e^{jωTs}) = H_zoh(e^{jωTs}) e^{-jωτ} / (1 + jωτ_c)``; with τ = d Ts, τ_c = 0 this is
+the design model ``z^-(d+1) B/A`` exactly (the lag factor is the continuous one, accurate
+well below Nyquist).
 
 Fit parameters (:data:`PARAM_NAMES`) are taken in logarithms (all positive; relative
-uncertainty) except the delay, in samples.
+uncertainty) except delay and lag, in samples.
 """
 
 from __future__ import annotations
@@ -22,15 +24,16 @@ from scipy.signal import lfilter
 from gpcdrive.plant.discrete import discretize
 from gpcdrive.plant.two_mass import TwoMassParams
 
-PARAM_NAMES = ("J_drive", "J_load", "c_T", "d_T", "delay_s")
-"""Fitted parameters: inertias (kg m²), stiffness (Nm/rad), damping (Nm s/rad), delay (s)."""
+PARAM_NAMES = ("J_drive", "J_load", "c_T", "d_T", "delay_s", "lag_s")
+"""Fitted parameters: inertias (kg m²), stiffness (Nm/rad), damping (Nm s/rad), delay (s),
+current-loop lag (s)."""
 
 D_T_FLOOR = 1e-9
 """Smallest d_T the fit represents (Nm s/rad): the log parametrisation needs d_T > 0."""
 
 
-def zoh_frf(plant: TwoMassParams, f_hz: np.ndarray, Ts: float, delay_s: float = 0.0
-            ) -> np.ndarray:
+def zoh_frf(plant: TwoMassParams, f_hz: np.ndarray, Ts: float, delay_s: float = 0.0,
+            lag_s: float = 0.0) -> np.ndarray:
     """Frequency response i_sq* → sampled motor speed ((rad/s)/A) of ``plant`` behind a ZOH
     and a delay.
 
@@ -44,6 +47,8 @@ def zoh_frf(plant: TwoMassParams, f_hz: np.ndarray, Ts: float, delay_s: float = 
         Sampling time (s).
     delay_s : float
         Loop delay beyond the ZOH (s); ``d Ts`` reproduces the design model.
+    lag_s : float
+        Time constant of a first-order current-loop lag (s); 0: none.
 
     Returns
     -------
@@ -78,27 +83,30 @@ def zoh_frf(plant: TwoMassParams, f_hz: np.ndarray, Ts: float, delay_s: float = 
         mats = z[:, None, None] * np.eye(n) - Phi[None, :, :]
         x = np.linalg.solve(mats, np.broadcast_to(Gam.astype(complex), (f.size, n))[..., None])
         H = Cc[0] @ x[..., 0].T
-    return H * np.exp(-2j * np.pi * f * delay_s)
+    return H * np.exp(-2j * np.pi * f * delay_s) / (1 + 2j * np.pi * f * lag_s)
 
 
-def plant_of(theta: np.ndarray, k_T: float) -> tuple[TwoMassParams, float]:
-    """``(TwoMassParams, delay_s)`` of the fit vector ``[ln J_drive, ln J_load, ln c_T,
-    ln d_T, delay/Ts]`` (delay returned in samples; multiply by Ts)."""
+def plant_of(theta: np.ndarray, k_T: float) -> tuple[TwoMassParams, float, float]:
+    """``(TwoMassParams, delay, lag)`` of the fit vector ``[ln J_drive, ln J_load, ln c_T,
+    ln d_T, delay/Ts, lag/Ts]`` (delay and lag returned in samples; multiply by Ts)."""
     Jd, Jl, c, d = np.exp(theta[:4])
-    return TwoMassParams(float(Jd), float(Jl), float(c), float(d), k_T), float(theta[4])
+    return (TwoMassParams(float(Jd), float(Jl), float(c), float(d), k_T), float(theta[4]),
+            float(theta[5]))
 
 
-def theta_of(plant: TwoMassParams, delay_samples: float) -> np.ndarray:
+def theta_of(plant: TwoMassParams, delay_samples: float, lag_samples: float = 0.0
+             ) -> np.ndarray:
     """Inverse of :func:`plant_of`."""
     return np.array([math.log(plant.J_drive), math.log(plant.J_load), math.log(plant.c_T),
-                     math.log(max(plant.d_T, D_T_FLOOR)), delay_samples])
+                     math.log(max(plant.d_T, D_T_FLOOR)), delay_samples, lag_samples])
 
 
-def simulate_output(plant: TwoMassParams, delay_s: float, Ts: float, u: np.ndarray
-                    ) -> np.ndarray:
+def simulate_output(plant: TwoMassParams, delay_s: float, Ts: float, u: np.ndarray,
+                    lag_s: float = 0.0) -> np.ndarray:
     """Speed deviation (rad/s) of the fitted model driven by ``u`` (A, deviation from its
     first sample): ``z^-1 B/A`` of the ZOH model, the delay split into whole samples and a
-    linear interpolation of the input for the fraction (exact for τ = d Ts)."""
+    linear interpolation of the input for the fraction (exact for τ = d Ts), the lag as the
+    pole-matched first-order filter ``(1 - a)/(1 - a z^-1)``, ``a = exp(-Ts/τ_c)``."""
     m = discretize(plant, Ts, 0)
     num, den = m.num, m.A
     q = delay_s / Ts
@@ -107,4 +115,7 @@ def simulate_output(plant: TwoMassParams, delay_s: float, Ts: float, u: np.ndarr
     du = np.asarray(u, dtype=float) - float(u[0])
     shifted = np.concatenate([np.zeros(k + 1), du])[: du.size + 1]
     ud = (1 - a) * shifted[1:] + a * shifted[:-1]
+    if lag_s > 0:
+        p = math.exp(-Ts / lag_s)
+        ud = lfilter([1 - p], [1, -p], ud)
     return lfilter(num, den, ud)

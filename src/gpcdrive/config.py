@@ -18,6 +18,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from gpcdrive.cost import check_simulation
 from gpcdrive.design.gpc import GPCDesign, GPCSettings, Scaling, design_gpc
 from gpcdrive.errors import ConfigError, ParameterError
 from gpcdrive.fileio import read_input_text
@@ -266,6 +267,18 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "tune_margin_pct": nonneg(10.0, "suggested tune set: each parameter range at least "
                                   "+-this around the estimate (the 95 % interval covers "
                                   "noise only, not model error)", "%", hi=90.0),
+    },
+    "limits": {  # cost bounds checked before big work (gpcdrive.cost)
+        "max_sim_periods": _int(2_000_000, "largest control periods sim.t_end * control.fs "
+                                "of one simulation (each stored: ~100-200 B)", 1, 10**15,
+                                "periods"),
+        "max_sim_substeps": _int(300_000_000, "largest integration steps sim.t_end * "
+                                 "control.fs * sim.substeps of one simulation (~3e6-1e7 per "
+                                 "s on one core)", 1, 10**18, "steps"),
+        "max_tune_candidates": _int(200_000, "largest candidates of one tune run "
+                                    "(tune.samples + refine and PI budgets)", 1, 10**15),
+        "max_sweep_points": _int(1_000_000, "largest grid points of one sweep (product of "
+                                 "the value-list lengths)", 1, 10**15, "points"),
     },
     "executor": {
         "scheduler": Field("str", "", "Dask scheduler address of the batch commands, e.g. "
@@ -612,6 +625,7 @@ class Config:
         """
         from gpcdrive.sim.simulate import simulate  # noqa: PLC0415  (numba kernels)
 
+        check_simulation(self)  # refuse runs beyond [limits] before any work
         r = simulate(self.simulated_plant(), self.controller(design), self.scenario())
         r.config = self.design_config().data
         return r

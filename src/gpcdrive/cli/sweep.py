@@ -26,6 +26,7 @@ from gpcdrive.cli.common import (
 )
 from gpcdrive.cli.execopts import check_workers, executor_options, open_executor
 from gpcdrive.config import SCHEMA, load_file
+from gpcdrive.cost import check_simulation, check_sweep
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec.chunked import atomic_write_lines
 from gpcdrive.jsonio import dumps
@@ -179,6 +180,10 @@ def sweep(config_path: str | None, preset: str | None, overrides: tuple[str, ...
     if chunk_size is not None and chunk_size < 1:
         raise ConfigError(f"--chunk-size = {chunk_size} is invalid: allowed an integer >= 1")
     n = check_grid(spec)
+    check_sweep(c, {k: len(v) for k, v in spec.items()})  # [limits]: before any work
+    size_keys = [k for k in ("sim.t_end", "control.fs", "sim.substeps") if k in spec
+                 and all(isinstance(v, int | float) for v in spec[k])]
+    check_simulation(c.with_overrides({k: max(spec[k]) for k in size_keys}))  # largest run
     if out_dir is None and n > MAX_IN_MEMORY:
         raise ConfigError(f"--grid has {n} points: allowed <= {MAX_IN_MEMORY} without --out "
                           f"(give --out DIR to stream the rows to disk)")

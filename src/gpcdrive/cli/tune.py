@@ -30,6 +30,7 @@ from gpcdrive.cli.common import (
     prepare_out_dir,
 )
 from gpcdrive.cli.execopts import scheduler_address
+from gpcdrive.cost import check_tune
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec import make_executor
 from gpcdrive.report import tune_report as tr
@@ -117,6 +118,7 @@ def tune(config_path: str | None, preset: str | None, overrides: tuple[str, ...]
     c = load_config(config_path, preset, overrides)
     if workers is not None and workers < 1:
         raise ConfigError(f"--workers = {workers} is invalid: allowed an integer >= 1")
+    check_tune(c)  # [limits]: the candidate count before any work
     problem = TuneProblem.from_config(c)
     out = prepare_out_dir(out_dir)
     t = c["tune"]

@@ -1,9 +1,11 @@
-"""'Tune from here': the robust tuner (:func:`gpcdrive.tune.tune`) as a background job.
+"""'Tune from here': the robust tuner as a background job of the server.
 
-The search runs in a thread of the server; its candidate evaluations run in worker processes
-(a spawn-started :class:`~concurrent.futures.ProcessPoolExecutor`, so the server process keeps
-serving the page). Progress is counted on the executor: every finished task (a batch of
-candidates, or one re-verification) advances it. The page polls :meth:`TuneJobs.status`.
+The search (:func:`gpcdrive.studies.autotune.tune_study`: what ``gpcdrive tune`` runs, with
+the effort of the ``[tune]`` section) runs in a thread of the server; its candidate
+evaluations run in worker processes (a spawn-started
+:class:`~concurrent.futures.ProcessPoolExecutor`, so the server keeps serving the page).
+Progress is counted on the executor: every finished task (a batch of candidates, or one
+re-verification) advances it. The page polls :meth:`TuneJobs.status`.
 """
 
 from __future__ import annotations
@@ -19,7 +21,8 @@ from typing import Any
 
 from gpcdrive.config import Config
 from gpcdrive.jsonio import jsonable
-from gpcdrive.tune import TuneProblem, tune
+from gpcdrive.studies.autotune import tune_study, tuned_config
+from gpcdrive.tune import TuneProblem
 
 BUDGETS: dict[str, dict[str, int] | None] = {
     # [tune] keys overridden by the budget (keys the schema does not have are ignored)
@@ -78,39 +81,25 @@ class CountingExecutor(Executor):
         self.inner.shutdown(wait=wait, **kw)
 
 
-def tuned_overrides(result: dict[str, Any]) -> dict[str, Any]:
-    """The ``gpc.*`` overrides that make a configuration use the tuned design: SI weights,
-    the explicit T polynomial and cost window the tuner designed with (as ``gpcdrive tune``
-    writes them to ``tuned.toml``).
+def tuned_overrides(c: Config, problem: TuneProblem, result: dict[str, Any]) -> dict[str, Any]:
+    """The ``gpc.*`` values that make the page use the tuned design: the ``[gpc]`` section of
+    :func:`gpcdrive.studies.autotune.tuned_config` (what ``gpcdrive tune`` writes to
+    ``tuned.toml``), as ``{"gpc.key": value}`` (unset keys ``None``).
 
     Parameters
     ----------
+    c : Config
+        The configuration the tuner started from.
+    problem : TuneProblem
     result : dict
-        The tuner's result; its ``settings`` (``Np, Nu, lam, delta, tau, T_order, N1, N2,
-        T``; weights a number or a list).
+        The tuner's result (its ``parameters``: the chosen candidate).
 
     Returns
     -------
     dict
-        ``{"gpc.Np": ..., "gpc.Nu": ..., "gpc.lam": ..., "gpc.delta": ..., "gpc.tau": ...,
-        "gpc.T_order": ..., "gpc.T": [...], "gpc.N1": ..., "gpc.N2": ..., "gpc.scaling": "si"}``.
-
-    Example
-    -------
-    >>> s = {"settings": {"Np": 80, "Nu": 2, "lam": 1.5, "delta": 0.4, "tau": 0.9,
-    ...                   "T_order": 1, "N1": 1, "N2": 80, "T": [1.0, -0.9]}}
-    >>> tuned_overrides(s)["gpc.T"]
-    [1.0, -0.9]
     """
-    st = result["settings"]
-
-    def plain(v: Any) -> Any:
-        return [float(x) for x in v] if isinstance(v, list | tuple) else float(v)
-
-    return {"gpc.Np": int(st["Np"]), "gpc.Nu": int(st["Nu"]), "gpc.lam": plain(st["lam"]),
-            "gpc.delta": plain(st["delta"]), "gpc.tau": float(st["tau"]),
-            "gpc.T_order": int(st["T_order"]), "gpc.T": plain(st["T"]),
-            "gpc.N1": int(st["N1"]), "gpc.N2": int(st["N2"]), "gpc.scaling": "si"}
+    tuned = tuned_config(c, problem, result["parameters"])
+    return {f"gpc.{k}": v for k, v in tuned["gpc"].items() if v != c["gpc"][k]}
 
 
 class TuneJobs:
@@ -151,7 +140,10 @@ class TuneJobs:
             c = c.with_overrides({f"tune.{k}": v for k, v in small.items() if k in c["tune"]})
             t = c["tune"]
             n_workers = workers or t["workers"] or os.cpu_count() or 1
-            total = (t["samples"] + 1 + t["refine_budget"]) / BATCH + 6 + t["max_pareto"] + 2
+            # tasks: GPC and PI searches in batches, duel refinement, re-verifications
+            cands = (t["samples"] + t["refine_budget"] + t.get("pi_samples", 0)
+                     + t.get("pi_refine_budget", 0) + t.get("duel_budget", 0))
+            total = cands / BATCH + 2 * (6 + t["max_pareto"]) + 4
             job: dict[str, Any] = {"state": "running", "budget": budget, "log": [],
                                    "started": time.time(), "total_tasks": total,
                                    "executor": None, "result": None, "error": None,
@@ -169,10 +161,7 @@ class TuneJobs:
             with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
                 ex = CountingExecutor(pool)
                 job["executor"] = ex
-                res = tune(problem, n_samples=t["samples"], refine_budget=t["refine_budget"],
-                           n_starts=t["refine_starts"], seed=t["seed"], executor=ex,
-                           verify_points=c["analysis"]["ratio_points"],
-                           max_pareto=t["max_pareto"], log=job["log"].append)
+                res = tune_study(c, problem, executor=ex, log=job["log"].append)
             keep = ("settings", "found", "verified", "reasons", "candidates_evaluated",
                     "candidates_feasible", "wall_time_s", "max_pole_magnitude_over_set",
                     "min_damping_over_set", "min_damping_all_modes_over_set",
@@ -182,7 +171,7 @@ class TuneJobs:
             out["compare"] = {name: {k: v for k, v in res[name].items() if k != "per_case"}
                               for name in COMPARE if isinstance(res.get(name), dict)}
             job["result"] = jsonable(out)
-            job["apply"] = tuned_overrides(res)
+            job["apply"] = tuned_overrides(c, problem, res)
             job["state"] = "done"
         except Exception as e:  # noqa: BLE001  (reported to the page, never swallowed)
             job["error"] = f"error: {e}" if str(e) else traceback.format_exc(limit=1)

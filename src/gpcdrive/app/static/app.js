@@ -381,6 +381,12 @@
     changed();
   }
 
+  function weights(w) {
+    if (!Array.isArray(w)) return fmtNum(w, 5);
+    return w.length === 1 ? fmtNum(w[0], 5) : fmtNum(w[0], 3) + " … " +
+      fmtNum(w[w.length - 1], 3) + " (" + w.length + " values)";
+  }
+
   function fmtFig(x, d) { return x === null || x === undefined ? "–" : fmtNum(x, d || 4); }
 
   async function tune() {
@@ -422,20 +428,19 @@
       (x.verified ? "meets" : "fails") + "</td></tr>").join("");
     const el = $("tune-result");
     el.innerHTML = "<div>" + (r.found ? "Found" : "Nothing met the spec; least violating:") +
-      " N<sub>p</sub> = " + s.Np + ", N<sub>u</sub> = " + s.Nu + ", λ = " + fmtNum(s.lam, 5) +
-      ", δ = " + fmtNum(s.delta, 4) + ", T = (1 − " + fmtNum(s.tau, 4) + " z<sup>−1</sup>)<sup>" +
-      s.T_order + "</sup> — " + r.candidates_evaluated + " candidates, " +
+      " N<sub>p</sub> = " + s.Np + ", N<sub>u</sub> = " + s.Nu + ", λ = " + weights(s.lam) +
+      ", δ = " + weights(s.delta) + ", T = (1 − " + fmtNum(s.tau, 4) + " z<sup>−1</sup>)<sup>" +
+      s.T_order + "</sup>" + (s.T && s.T.length > s.T_order + 1 ? " (explicit T of order " +
+      (s.T.length - 1) + ")" : "") + " — " + r.candidates_evaluated + " candidates, " +
       r.wall_time_s.toFixed(1) + " s</div><table>" + head + body + "</table>";
     const b = document.createElement("button"); b.className = "apply primary";
     b.textContent = "Apply tuned design"; b.id = "btn-apply-tune";
     b.addEventListener("click", () => {
+      // the [gpc] values of tuned_config (gpcdrive tune's tuned.toml) that differ
       for (const [k, v] of Object.entries(st.apply)) {
         if (v === null) continue;
-        if (!setControl(k, v) && String(v) !== String(app.base[k] || "si")) {
-          app.extra[k] = String(v);
-        }
+        if (!setControl(k, v)) app.extra[k] = Array.isArray(v) ? JSON.stringify(v) : String(v);
       }
-      setControl("gpc.N1", null);
       changed();
     });
     el.appendChild(b);

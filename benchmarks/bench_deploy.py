@@ -17,6 +17,11 @@ sequence and compared with the host float build; size from ``arm-none-eabi-size`
 controller's object gathered in one section), instructions per step counted by QEMU
 (``-singlestep -d exec,nochain -dfilter``) over 40 periods, and the static instruction count of
 the straight-line step function from the disassembly.
+
+Glitch recovery (#11 5.1): the Python RSTController in closed loop on the design model
+(reference 40 → 45 rad/s, saturating), one glitch at period 100 of each kind; periods until the
+output stays within 1e-3 A of the glitch-free run, against the stated bound
+``verify.recovery_steps`` (N_p = 100: max |z| = 0.9899; the paper's N_p = 600: 0.99902).
 """
 
 from __future__ import annotations
@@ -34,7 +39,7 @@ from _common import write
 import gpcdrive as g
 from gpcdrive.codegen.cortex_m4 import build_and_run, missing_tools, recorded_inputs
 from gpcdrive.codegen.fmu import build_fmu
-from gpcdrive.codegen.verify import plant_output
+from gpcdrive.codegen.verify import plant_output, recovery_steps
 
 FS = 3000.0
 T_END = 60.0
@@ -162,6 +167,55 @@ def bench_m4(work: Path, quick: bool) -> tuple[dict, list[list[object]]]:
     return res, rows
 
 
+GLITCHES = {
+    "y = NaN": ("y", float("nan")), "y = 1e308": ("y", 1e308), "w = +inf": ("w", float("inf")),
+    "y = 2e306": ("y", 2e306), "y = 600 rad/s (plausible)": ("y", 600.0),
+    "y = -600 rad/s (plausible)": ("y", -600.0), "NaN burst, 50 periods": ("burst", 0.0),
+    "realised u = 1e308 (update)": ("u", 1e308),
+}
+
+
+def _glitch_run(d, n, kind, val, t0=100):
+    ctl = g.RSTController(d, I_MAX, y0=40.0, y_max=W_MAX)
+    A, num = [float(a) for a in d.rst.model.A], [float(b) for b in d.rst.model.num]
+    yh, uh = [40.0] * 8, [0.0] * 8
+    u = np.empty(n)
+    for t in range(n):
+        y = plant_output(A, num, yh, uh)
+        w = 45.0 if t >= 10 else 40.0
+        if t == t0 and kind == "u":
+            ctl.compute(y, w)
+            ctl.update(val)
+            ut = ctl.u
+        elif (t == t0 and kind in ("y", "w")) or (kind == "burst" and t0 <= t < t0 + 50):
+            ut = ctl.step(val if kind == "y" else (float("nan") if kind == "burst" else y),
+                          val if kind == "w" else w)
+        else:
+            ut = ctl.step(y, w)
+        yh = [y] + yh[:-1]
+        uh = [ut] + uh[:-1]
+        u[t] = ut
+    return u
+
+
+def bench_recovery() -> tuple[dict, list[list[object]]]:
+    res, rows = {}, []
+    for Np in (100, 600):
+        d = _design(Np)
+        N = recovery_steps(d.rst, I_MAX, 1e-3)
+        n = 100 + N + 50
+        ref = _glitch_run(d, n, "", 0.0)
+        for name, (kind, val) in GLITCHES.items():
+            u = _glitch_run(d, n, kind, val)
+            bad = np.nonzero(np.abs(u - ref) > 1e-3)[0]
+            last = int(bad[-1]) - 100 + 1 if bad.size else 0
+            res[f"{Np}/{name}"] = {"recovery_periods": last, "bound_periods": N,
+                                   "max_dev_A": float(np.max(np.abs(u - ref)))}
+            rows.append([Np, name, float(np.max(np.abs(u - ref))), last, last / FS * 1e3, N,
+                         "yes" if last <= N else "NO"])
+    return res, rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
@@ -173,12 +227,15 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         fmu, fmu_rows = bench_fmu(Path(tmp), 1 if args.quick else 3)
         m4, m4_rows = bench_m4(Path(tmp), args.quick)
+    rec, rec_rows = bench_recovery()
     ins_max = max(v["insns_per_step_max"] for v in m4.values())
     text_max = max(v["ctl_text_bytes"] for v in m4.values())
     flat = len({(v["ctl_text_bytes"], v["insns_per_step_max"]) for v in m4.values()}) == 1
-    summary = {"fmu": fmu, "cortex_m4": m4,
+    summary = {"fmu": fmu, "cortex_m4": m4, "recovery": rec,
                "met": {"fmu_60s_under_10s": fmu["met"], "insns_le_200": ins_max <= TARGET_INSNS,
                        "text_le_2kB": text_max <= TARGET_TEXT_B, "flat_in_Np": flat,
+                       "recovery_within_bound": all(v["recovery_periods"] <= v["bound_periods"]
+                                                    for v in rec.values()),
                        "all_bit_identical": all(v["bit_identical"] for v in m4.values())
                        and fmu["closed_loop_bit_identical"]}}
     write("deploy", summary, [
@@ -189,6 +246,10 @@ def main() -> None:
          ["Np", "bit-identical", "steps", "controller .text [B]", "step function [B]",
           "step fn instructions (static)", "instructions per step (QEMU)", "build+run [s]"],
          m4_rows),
+        ("Glitch recovery (Python RSTController, closed loop on the design model, 3 kHz, "
+         "w_max = 607.2 rad/s): periods until |u - u_glitch-free| <= 1e-3 A for good",
+         ["Np", "glitch at period 100", "max deviation [A]", "recovery [periods]",
+          "recovery [ms]", "stated bound N", "within"], rec_rows),
         ("Targets", ["what", "target", "measured", "met"], [
             ["FMU 60 s at 3 kHz in FMPy, closed loop [s]", TARGET_FMU_S,
              fmu["best_s"]["fmu_closed_loop"], fmu["met"]],

@@ -212,12 +212,12 @@ typedef struct {
     ${P}_real_t u_prev;               /* realised output u(t-1) (A) */
     ${P}_real_t u_lo, u_hi;           /* output limits (A) */
     ${P}_real_t y_prev, w_prev;       /* y(t-1), w(t-1) (rad/s) */
-    ${P}_real_t y_max;                /* plausibility bound on |y|, |w| (rad/s) */
     ${P}_real_t v_hist[${dv}];          /* computed increments v(t-1..) (A) */
     ${P}_real_t a_hist[${da}];          /* realised (clipped) increments a(t-1..) (A) */
     ${P}_real_t dy_hist[${dy}];         /* dy(t-1..) (rad/s) */
     ${P}_real_t dw_hist[${dw}];         /* dw(t-1..) (rad/s) */
     ${P}_real_t v_pend, y_pend, w_pend; /* pending period between compute and update */
+    ${P}_real_t y_max;                /* plausibility bound on |y|, |w| (rad/s) */
     uint32_t pending;               /* 0 none, 1 computed, 2 hold (fault) */
     uint32_t fault;                 /* sticky: 1 once y, w or u was not finite */
     uint32_t fault_count;           /* periods held because of a fault (saturating) */
@@ -285,11 +285,7 @@ static inline ${P}_real_t ${P}_clip(${P}_real_t u, ${P}_real_t lo, ${P}_real_t h
     return u;
 }
 
-/* finite and |x| <= bound (false for NaN) */
-static inline int ${P}_plausible(${P}_real_t x, ${P}_real_t bound)
-{
-    return ${P}_finite(x) && (x <= bound) && (-x <= bound);
-}
+${plausible_fn}
 
 void ${P}_reset(${P}_state_t *s, double y0, double u0, double u_max)
 {
@@ -409,6 +405,31 @@ static int {P}_finite(float x)
 }
 
 
+_PLAUSIBLE = {
+    "double": """\
+/* |x| <= bound for a finite bound >= 0, false for NaN and +-inf: the IEEE-754 bit patterns of
+ * non-negative numbers are ordered like the numbers, and NaN/inf lie above every finite one
+ * (an integer test: one AND and one compare, immune to -ffinite-math-only folding) */
+static inline int {P}_plausible(double x, double bound)
+{{
+    union {{ double d; uint64_t b; }} cx, cb;
+    cx.d = x;
+    cb.d = bound;
+    return (cx.b & 0x7FFFFFFFFFFFFFFFu) <= cb.b;
+}}""",
+    "float": """\
+/* |x| <= bound for a finite bound >= 0, false for NaN and +-inf (IEEE-754 binary32 bit
+ * patterns of non-negative numbers are ordered like the numbers; NaN/inf lie above) */
+static inline int {P}_plausible(float x, float bound)
+{{
+    union {{ float f; uint32_t b; }} cx, cb;
+    cx.f = x;
+    cb.f = bound;
+    return (cx.b & 0x7FFFFFFFu) <= cb.b;
+}}""",
+}
+
+
 def _sizes(dev: Mapping[str, np.ndarray | float]) -> _Sizes:
     T = np.asarray(dev["T"], float)
     return _Sizes(nt=T.size - 1, nG=np.asarray(dev["Gamma"]).size,
@@ -501,6 +522,7 @@ def generate_c(design: GPCDesign | RST, *, prefix: str = "gpc", real: str = "dou
         dv=max(z.nt, 1), da=max(z.nG, 1), dy=max(z.nS - 1, 1), dw=max(z.nW - 1, 1),
         gT1=_literal(float(dev["gT1"]), real), arrays="\n".join(arrays),
         finite_fns=_FINITE[real].format(P=P), nbytes=8 if real == "double" else 4,
+        plausible_fn=_PLAUSIBLE[real].format(P=P),
         a_line=f"        const {P}_real_t a = u - s->u_prev;\n" if z.nG > 0 else "",
         compute=_indent(_compute_body(z, P, unroll), 4),
         update=_indent(_update_body(z, P, unroll), 4),

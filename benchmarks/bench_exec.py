@@ -44,7 +44,7 @@ from gpcdrive.studies.batch import (
     scenario_metrics,
     warm_up,
 )
-from gpcdrive.studies.montecarlo import montecarlo_study
+from gpcdrive.studies.montecarlo import mc_task, montecarlo_study
 
 RUN = ["sim.t_end=1.0", "sim.steps=[[0.01, 50.0], [0.5, 40.0]]", "sim.noise_std_rad_s=0.01"]
 
@@ -135,14 +135,13 @@ def task_overhead(ex, n_tasks: int) -> dict:
             "cost_per_task_s": thr * ex.n_workers}
 
 
-def setup_profile(base, n: int) -> dict:
-    """Share of one scenario's time in the kernel vs set-up/verdict/metrics (1 process)."""
-    scenario_metrics(base.data, {"plant.backlash_deg": 1.0}, False)
+def setup_profile(fn, top: tuple[str, str]) -> dict:
+    """Share of the time of ``fn()`` (many scenarios, 1 process) in the kernel vs set-up,
+    verdict and metrics; ``top`` is the profiled entry (file, function)."""
     pr = cProfile.Profile()
     t0 = time.perf_counter()
     pr.enable()
-    for i in range(n):
-        scenario_metrics(base.data, {"plant.backlash_deg": 1.0 + 1e-3 * i}, False)
+    fn()
     pr.disable()
     total = time.perf_counter() - t0
     st = pstats.Stats(pr)
@@ -153,8 +152,9 @@ def setup_profile(base, n: int) -> dict:
              "linear verdict (poles)": ("linear.py", "linear_max_pole_magnitude"),
              "metrics": ("metrics.py", "run_metrics"),
              "packing (controller, mechanics)": ("simulate.py", "pack_two_mass"),
+             "GPC design (cache misses)": ("gpc.py", "design_gpc"),
              "scenario validation": ("batch.py", "scenario_config")}
-    prof_total = cum.get(("batch.py", "scenario_metrics"), total)
+    prof_total = cum.get(top, total)
     return {k: cum.get(v, 0.0) / prof_total for k, v in parts.items()}
 
 
@@ -162,7 +162,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args()
-    n = 160 if args.quick else 480
+    n = 160 if args.quick else 2400
     base = cfg.load(overrides=RUN)
     spec = sweep_spec(n)
     reps = 3 if args.quick else 7
@@ -198,7 +198,15 @@ def main() -> None:
         r["overhead_fraction_per_task"] = (
             over["dask 2" if r["executor"].startswith("dask") else f"local {r['workers']}"]
             ["cost_per_task_s"] / max(r["task_time_mean_s"], 1e-12))
-    prof = setup_profile(base, 60 if args.quick else 200)
+    n_prof = 60 if args.quick else 200
+    scenario_metrics(base.data, {"plant.backlash_deg": 1.0}, False)
+    mc_prof = montecarlo_study(base, n=n_prof, chunk_size=n_prof)
+    mc_task(mc_prof.payload, 0, 2)
+    prof = {"sweep over backlash (one linear loop)": setup_profile(
+                lambda: [scenario_metrics(base.data, {"plant.backlash_deg": 1e-3 * i}, False)
+                         for i in range(n_prof)], ("batch.py", "scenario_metrics")),
+            "Monte-Carlo (every plant new)": setup_profile(
+                lambda: mc_task(mc_prof.payload, 0, n_prof), ("montecarlo.py", "mc_task"))}
     # Monte-Carlo on the preset's own run (Fig. 7 scenario), 2 local workers
     mc_n = 40 if args.quick else 120
     mc_cfg = cfg.load()
@@ -220,11 +228,12 @@ def main() -> None:
         "projected_wall_s": proj, "projected_wall_h": proj / 3600,
         "assumptions": [
             "100 cores as fast as one core of this machine under the same load, one "
-            "single-thread Dask worker per core",
+            "single-thread Dask worker per core (the per-scenario cost below is measured "
+            "with 2 workers on a 2-core machine shared with other jobs: conservative)",
             f"per-scenario cost measured here on 2 local workers ({mc_core_s * 1e3:.1f} "
             "core-ms, the preset's 2 s Fig. 7 run with drawn plants)",
             "per-task overhead as measured on the loopback Dask cluster (a LAN adds about a "
-            "millisecond per task, negligible at 0.5 s tasks)",
+            "millisecond per task, negligible at 2 s tasks)",
             "the client streams about 0.5 kB per scenario to disk (0.5 GB in total) and the "
             "scheduler handles the task count easily (Dask: ~1 ms per task)",
             "no stragglers or lost workers (a lost worker's chunks are rerun: + one chunk "
@@ -249,8 +258,9 @@ def main() -> None:
                                              "cost per task [core-ms]"],
          [[k, v["latency_per_task_s"] * 1e3, v["wall_per_task_s"] * 1e3,
            v["cost_per_task_s"] * 1e3] for k, v in over.items()]),
-        ("Where one scenario's time goes (1 process, profiled)", ["part", "share"],
-         [[k, v] for k, v in prof.items()]),
+        ("Where one scenario's time goes (1 process, profiled)",
+         ["part", *prof], [[k, *(p[k] for p in prof.values())]
+                           for k in next(iter(prof.values()))]),
         ("Projection: 10^6-scenario Monte-Carlo on 100 cores",
          ["core-s / scenario", "chunk", "tasks", "task overhead [ms]", "projected wall [h]"],
          [[mc_core_s, chunk, tasks, d_over * 1e3, proj / 3600]]),

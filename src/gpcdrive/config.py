@@ -542,7 +542,14 @@ class Config:
 
     def mechanics(self) -> NonlinearTwoMass:
         """The simulated mechanics: ``[plant]`` with its backlash and friction and J_load ×
-        ``sim.J_load_ratio`` (the controller is designed for :meth:`plant`: model mismatch)."""
+        ``sim.J_load_ratio`` (the controller is designed for :meth:`plant`: model mismatch).
+
+        Examples
+        --------
+        >>> m = load(overrides=["plant.backlash_deg=2.52", "sim.J_load_ratio=1.5"]).mechanics()
+        >>> m.backlash_deg, round(m.params.J_load / 0.12887, 6)
+        (2.52, 1.5)
+        """
         p = self["plant"]
         return NonlinearTwoMass(
             self.plant(), p["backlash_deg"], p["friction_coulomb_drive_Nm"],
@@ -557,7 +564,13 @@ class Config:
 
     def foc_drive(self) -> FOCDrive:
         """:class:`~gpcdrive.sim.drive.FOCDrive` of ``[drive]``, ``[machine]`` and
-        :meth:`mechanics`."""
+        :meth:`mechanics`.
+
+        Examples
+        --------
+        >>> round(load().foc_drive().k_T, 6)   # the same 1.71 Nm/A [plant] assumes
+        1.71
+        """
         d = self["drive"]
         keys = [k for k in FOCDrive.__dataclass_fields__ if k not in ("mechanics", "machine")]
         return FOCDrive(self.mechanics(), self.machine(), **{k: d[k] for k in keys})
@@ -569,19 +582,41 @@ class Config:
     def design_config(self) -> Config:
         """The configuration the speed controller is designed from: for ``sim.drive = "foc"``
         ``plant.k_T`` is the machine's ``1.5 p (L_m/L_r) Ψ_R*`` (``plant.k_T`` is not read in
-        FOC mode), otherwise this configuration itself."""
+        FOC mode), otherwise this configuration itself.
+
+        Examples
+        --------
+        >>> c = load(overrides=["sim.drive='foc'", "machine.L_lr=0.03"])
+        >>> round(c.design_config()["plant"]["k_T"], 6)   # 1.5 * 2 * 0.2 / 0.23 * 0.6
+        1.565217
+        """
         if self["sim"]["drive"] != "foc":
             return self
         return self.with_overrides({"plant.k_T": self.machine().k_T(self["drive"]["psi_ref"])})
 
     def scenario(self) -> Scenario:
         """:class:`~gpcdrive.sim.scenario.Scenario` of ``[sim]``, ``control.i_max`` and
-        ``control.dead_time``."""
+        ``control.dead_time``.
+
+        Examples
+        --------
+        >>> sc = load(overrides=["sim.t_end=0.5", "sim.steps=[[0.1, 45.0]]"]).scenario()
+        >>> sc.t_end, sc.steps, sc.i_max_A
+        (0.5, ((0.1, 45.0),), 8.0)
+        """
         return Scenario(**{name: self[key.split(".")[0]][key.split(".")[1]]
                            for name, (key, _) in fields_of(Scenario).items()})
 
     def pi_gains(self) -> tuple[float, float]:
-        """PI gains (k_p A s/rad, k_i A/rad) of ``[pi]`` for the configured (nominal) plant."""
+        """PI gains (k_p A s/rad, k_i A/rad) of ``[pi]`` for the configured (nominal) plant.
+
+        Examples
+        --------
+        >>> kp, ki = load(overrides=["pi.tuning='explicit'", "pi.kp=2.0", "pi.ki=30.0"]
+        ...               ).pi_gains()
+        >>> kp, ki
+        (2.0, 30.0)
+        """
         from gpcdrive.control.pi import loop_delay_s, tune_pi  # noqa: PLC0415  (numba)
 
         pc, s = self["pi"], self["sim"]
@@ -591,7 +626,13 @@ class Config:
                        bandwidth_hz=pc["bandwidth_hz"], kp=pc["kp"], ki=pc["ki"])
 
     def pi_controller(self):  # -> PIController (lazy: numba)
-        """The PI baseline of ``[pi]`` (gains of :meth:`pi_gains`, filters, ±control.i_max)."""
+        """The PI baseline of ``[pi]`` (gains of :meth:`pi_gains`, filters, ±control.i_max).
+
+        Examples
+        --------
+        >>> load().pi_controller().Ts == 1 / 3000
+        True
+        """
         from gpcdrive.control.pi import PIController, PIFilters  # noqa: PLC0415  (numba)
 
         pc = self["pi"]
@@ -601,7 +642,13 @@ class Config:
 
     def controller(self, design: GPCDesign | None = None):  # -> GPCDesign | PIController
         """The speed controller ``sim.controller`` of :meth:`design_config`: the GPC design
-        (``design`` if given, checked against ``Ts``) or :meth:`pi_controller`."""
+        (``design`` if given, checked against ``Ts``) or :meth:`pi_controller`.
+
+        Examples
+        --------
+        >>> type(load(overrides=["sim.controller='pi'"]).controller()).__name__
+        'PIController'
+        """
         dc = self.design_config()
         if self["sim"]["controller"] == "gpc":
             d = dc.design(warn_unstable=False) if design is None else design

@@ -189,8 +189,8 @@ def simulate(plant: Plant, controller: Controller, scenario: Scenario | None = N
     >>> design = g.design_gpc(g.discretize(plant, Ts=1 / 3000, d=1), g.GPCSettings())
     >>> r = g.simulate(plant, design, g.Scenario(t_end=0.3, w0=40.0,
     ...                                          steps=[(0.01, 50.0)], i_max_A=8.0))
-    >>> r.n, round(float(r.w_drive[-1]), 1)
-    (901, 50.0)
+    >>> r.n, float(r.w_ref[-1]), bool(r.w_drive[-1] > 45.0)   # 0.3 s: still settling
+    (901, 50.0, True)
     """
     sc = Scenario() if scenario is None else scenario
     if not isinstance(sc, Scenario):

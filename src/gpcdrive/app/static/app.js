@@ -217,11 +217,13 @@
   function makeCharts() {
     const Ch = window.GpcPlot.Chart;
     charts = {
-      speed: new Ch($("plot-speed"), { ylabel: "speed [rad/s]" }),
-      torque: new Ch($("plot-torque"), { ylabel: "M_shaft [Nm]" }),
-      current: new Ch($("plot-current"), { ylabel: "i_sq* [A]", xlabel: "t [s]" }),
+      speed: new Ch($("plot-speed"), { ylabel: "speed [rad/s]", xname: "t [s]" }),
+      torque: new Ch($("plot-torque"), { ylabel: "M_shaft [Nm]", xname: "t [s]" }),
+      current: new Ch($("plot-current"), { ylabel: "i_sq* [A]", xlabel: "t [s]",
+        xname: "t [s]" }),
       poles: new Ch($("plot-poles"), { equal: true, xlabel: "Re z", ylabel: "Im z" }),
-      bode: new Ch($("plot-bode"), { xlog: true, xlabel: "f [Hz]", ylabel: "|S| [dB]" }),
+      bode: new Ch($("plot-bode"), { xlog: true, xlabel: "f [Hz]", ylabel: "|S| [dB]",
+        xname: "f [Hz]" }),
     };
   }
 

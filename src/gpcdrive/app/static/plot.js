@@ -46,8 +46,15 @@
       this.opts = Object.assign({ legend: true }, opts || {});
       this.series = [];
       this.extras = {};
+      this.cursor = null;
       const ro = new ResizeObserver(() => this.draw());
       ro.observe(canvas);
+      canvas.addEventListener("mousemove", (e) => {
+        const r = canvas.getBoundingClientRect();
+        this.cursor = [e.clientX - r.left, e.clientY - r.top];
+        this.draw();
+      });
+      canvas.addEventListener("mouseleave", () => { this.cursor = null; this.draw(); });
     }
 
     // series: [{x, y, color, width, dash, label, marker: "x"|"o"|"dot", size}]
@@ -184,6 +191,54 @@
       g.restore();
       g.strokeStyle = FRAME; g.lineWidth = 1; g.strokeRect(L + 0.5, T + 0.5, pw, ph);
       if (hasLegend) this._legend(g, L, 11, L + pw);
+      if (this.cursor) this._readout(g, X, Y, L, T, pw, ph, xlog);
+    }
+
+    // value readout under the mouse: nearest sample of every curve (lines), nearest marker
+    _readout(g, X, Y, L, T, pw, ph, xlog) {
+      const [cx, cy] = this.cursor;
+      if (cx < L || cx > L + pw || cy < T || cy > T + ph) return;
+      const lines = [];
+      let best = null;
+      for (const s of this.series) {
+        const xs = s.x, ys = s.y, n = ys.length;
+        if (!n) continue;
+        if (s.marker) {
+          for (let i = 0; i < n; i++) {
+            const d = Math.hypot(X(xs[i]) - cx, Y(ys[i]) - cy);
+            if (d < 12 && (!best || d < best.d)) best = { d: d, x: xs[i], y: ys[i] };
+          }
+          continue;
+        }
+        let lo = 0, hi = n - 1;  // x ascending: bisect on the pixel position
+        while (hi - lo > 1) { const m = (lo + hi) >> 1; if (X(xs[m]) < cx) lo = m; else hi = m; }
+        const i = Math.abs(X(xs[lo]) - cx) < Math.abs(X(xs[hi]) - cx) ? lo : hi;
+        if (!lines.length) lines.push({ text: (this.opts.xname || "x") + " = " +
+          Number(xs[i]).toPrecision(5), color: INK, px: X(xs[i]) });
+        if (s.label) lines.push({ text: s.label + ": " + Number(ys[i]).toPrecision(5),
+          color: s.color });
+      }
+      if (best) {
+        const r = Math.hypot(best.x, best.y);
+        lines.push({ text: "z = " + best.x.toFixed(5) + (best.y < 0 ? " − " : " + ") +
+          Math.abs(best.y).toFixed(5) + "j", color: INK });
+        lines.push({ text: "|z| = " + r.toFixed(6), color: INK });
+      }
+      if (!lines.length) return;
+      if (lines[0].px !== undefined) {
+        g.strokeStyle = "rgba(29,39,51,0.45)"; g.lineWidth = 1; g.setLineDash([3, 3]);
+        g.beginPath(); g.moveTo(lines[0].px, T); g.lineTo(lines[0].px, T + ph); g.stroke();
+        g.setLineDash([]);
+      }
+      g.font = FONT; g.textAlign = "left"; g.textBaseline = "middle";
+      const w = Math.max(...lines.map((l) => g.measureText(l.text).width)) + 12;
+      const h = lines.length * 14 + 6;
+      let bx = cx + 12, by = cy + 12;
+      if (bx + w > L + pw) bx = cx - 12 - w;
+      if (by + h > T + ph) by = Math.max(T, cy - 12 - h);
+      g.fillStyle = "rgba(255,255,255,0.94)"; g.strokeStyle = "#b9c2cc";
+      g.fillRect(bx, by, w, h); g.strokeRect(bx + 0.5, by + 0.5, w, h);
+      lines.forEach((l, k) => { g.fillStyle = l.color; g.fillText(l.text, bx + 6, by + 10 + k * 14); });
     }
 
     _drawSeries(g, s, X, Y, xlog) {

@@ -20,6 +20,14 @@ LABELS = {"J_load_ratio": "J_load ratio", "c_T_ratio": "c_T ratio", "d_T_ratio":
           "peak_shaft_torque_Nm": "peak shaft torque (Nm)", "peak_current_A": "peak i_sq* (A)"}
 
 
+def _edges(key: str, rng: Any, n: int = MAP_BINS) -> np.ndarray:
+    """Bin edges over a parameter's range; one bin per value for the integer dead time."""
+    lo, hi = float(rng[0]), float(rng[1])
+    if key == "extra_dead_time":
+        return np.arange(lo - 0.5, hi + 1.0)
+    return np.linspace(lo, hi if hi > lo else lo + 1.0, n + 1)
+
+
 def plot_histograms(a: Mapping[str, np.ndarray], title: str = "") -> Figure:
     """Histograms of every drawn parameter and of the main figures, passing and failing
     scenarios stacked (``a``: :meth:`MonteCarloSummary.arrays`)."""
@@ -35,7 +43,7 @@ def plot_histograms(a: Mapping[str, np.ndarray], title: str = "") -> Figure:
             ax.text(0.5, 0.5, "no finite values", ha="center", transform=ax.transAxes)
         else:
             lo, hi = float(np.min(v[ok])), float(np.max(v[ok]))
-            bins = np.linspace(lo, hi if hi > lo else lo + 1.0, HIST_BINS + 1)
+            bins = _edges(k, (lo, hi), HIST_BINS)
             ax.hist([v[ok & ~fail], v[ok & fail]], bins=bins, stacked=True,
                     color=["tab:blue", "tab:red"], label=["meets spec", "fails"])
         ax.set_xlabel(LABELS.get(k, k))
@@ -56,9 +64,7 @@ def plot_failure_map(a: Mapping[str, np.ndarray], px: str, py: str,
     ax = fig.subplots()
     x, y = a[px], a[py]
     fail = a["fail"] if target == "any_failure" else a[f"fail_{target}"]
-    (x0, x1), (y0, y1) = ranges[px], ranges[py]
-    ex = np.linspace(x0, x1 if x1 > x0 else x0 + 1.0, MAP_BINS + 1)
-    ey = np.linspace(y0, y1 if y1 > y0 else y0 + 1.0, MAP_BINS + 1)
+    ex, ey = _edges(px, ranges[px]), _edges(py, ranges[py])
     tot, _, _ = np.histogram2d(x, y, bins=[ex, ey])
     bad, _, _ = np.histogram2d(x[fail], y[fail], bins=[ex, ey])
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -71,5 +77,9 @@ def plot_failure_map(a: Mapping[str, np.ndarray], px: str, py: str,
         ax.legend(loc="upper right", fontsize=8)
     ax.set_xlabel(LABELS.get(px, px))
     ax.set_ylabel(LABELS.get(py, py))
+    if px == "extra_dead_time":
+        ax.set_xticks(np.arange(ex[0] + 0.5, ex[-1]))
+    if py == "extra_dead_time":
+        ax.set_yticks(np.arange(ey[0] + 0.5, ey[-1]))
     ax.set_title(f"Failure map ({what}) over the two most influential parameters")
     return fig

@@ -7,6 +7,7 @@ theme:
   name: readthedocs
 nav:
   - Home: index.md
+  - Architecture (layers, objects): architecture.md
   - Core (plant, GPC, RST, runtime): design.md
   - Simulation: simulation.md
   - Analysis: analysis.md

@@ -109,3 +109,30 @@ def test_simulate_require_stable_exit_codes():
     assert bad.exit_code == 1 and json.loads(bad.stdout)["stable"] is False
     good = CliRunner().invoke(cli, args)
     assert good.exit_code == 0 and json.loads(good.stdout)["stable"] is True
+
+
+def test_report_reads_as_words_not_python(reproduced):
+    # issue #11 §3: no Python literals in table cells, a caption per figure (not a file name)
+    import re  # noqa: PLC0415
+
+    html = (reproduced / "report.html").read_text()
+    cells = re.findall(r"<td>(.*?)</td>", html)
+    assert cells
+    bad = [c for c in cells if c in ("None", "nan", "inf", "True", "False")
+           or re.fullmatch(r"-?\d\.\d+e-1\d", c)]
+    assert not bad, bad
+    caps = re.findall(r"<figcaption>(.*?) <small>\((.*?)\)</small></figcaption>", html)
+    names = [name for _, name in caps]
+    assert EXPECTED_PNGS <= set(names) and len(names) == html.count("<figure>")
+    assert all(len(text) > 40 and not text.endswith(".png") for text, _ in caps)
+    assert html.count("<div class='scroll'><table>") >= 10
+
+
+def test_title_claim_is_judged_on_the_papers_design(reproduced):
+    s = json.loads((reproduced / "summary.json").read_text())
+    title = [c for c in s["claims"] if c["source"] == "Title, Sec. IV"]
+    paper_claim = next(c for c in title if "the paper's tuning" in c["statement"]
+                       and "search" not in c["statement"])
+    paper = s["robust_tuning"]["paper_operating_point"]
+    if paper["max_pole_magnitude_over_set"] >= 1.0:  # the paper's design is unstable on the set
+        assert paper_claim["verdict"] == "not reproduced"

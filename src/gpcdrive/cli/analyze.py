@@ -121,36 +121,105 @@ def write_outputs(out: Path, c: Config, d: GPCDesign, sens: SensitivityResult,
         return [w.write(name, data_) for name, data_ in files.items()]
 
 
+SENS_UNITS = {"S_un": "dB (A per rad/s)", "CS": "dB (A per rad/s)"}
+"""Units of the sensitivity magnitudes (the others are dimensionless: dB)."""
+
+SMALL_MARGIN = 0.2
+"""A stable parameter interval ending within 20 % of the nominal value is flagged in words."""
+
+
+def _aligned(header: list[str], rows: list[list[str]], indent: str = "  ") -> list[str]:
+    """Text table: every column as wide as its widest cell, the header aligned with it."""
+    w = [max(len(x) for x in col) for col in zip(header, *rows, strict=True)]
+    return [indent + "  ".join(c.ljust(k) if i == 0 else c.rjust(k)
+                               for i, (c, k) in enumerate(zip(r, w, strict=True))).rstrip()
+            for r in [header, *rows]]
+
+
+def _bound(v: float, limit: float, side: str) -> str:
+    """A stable-interval end; "≥ 4 (search limit)" when it is the end of the search range."""
+    if abs(v - limit) <= 1e-9 * max(abs(limit), 1.0):
+        return f"{'≥' if side == 'hi' else '≤'} {v:.4g} (search limit)"
+    return f"{v:.4g}"
+
+
+def margin_words(s: dict[str, Any]) -> str | None:
+    """The small robustness margins of an analyze summary in words, e.g. "+9.5 % c_T,
+    −11 % J_drive or one more sample of dead time destabilises this design" (None if no
+    interval ends within :data:`SMALL_MARGIN` of the nominal plant)."""
+    p, r = s["parameters"], s["robustness"]
+    items: list[str] = []
+    ends = {"J_load": (r["min_stable_ratio"], r["max_stable_ratio"],
+                       r.get("min_boundary_found", True), r.get("max_boundary_found", True))}
+    lo_lim, hi_lim = p["search_range"]
+    for k in RATIO_PARAMS:
+        if k in p:
+            lo, hi = p[k]["min_stable_ratio"], p[k]["max_stable_ratio"]
+            ends[k] = (lo, hi, lo > lo_lim * (1 + 1e-9), hi < hi_lim * (1 - 1e-9))
+    for k, (lo, hi, lo_found, hi_found) in ends.items():
+        if not (np.isfinite(lo) and np.isfinite(hi)):
+            continue
+        if hi_found and hi - 1.0 < SMALL_MARGIN:
+            items.append(f"+{(hi - 1.0) * 100:.2g} % {k}")
+        if lo_found and 1.0 - lo < SMALL_MARGIN:
+            items.append(f"−{(1.0 - lo) * 100:.2g} % {k}")
+    dt = p["dead_time"]
+    if dt["max_stable"] == dt["nominal"] and dt["nominal"] < dt["searched_up_to"]:
+        items.append("one more sample of dead time")
+    if not items:
+        return None
+    listed = items[0] if len(items) == 1 else ", ".join(items[:-1]) + " or " + items[-1]
+    return f"small margins: {listed} destabilises this design"
+
+
 def _text(s: dict[str, Any]) -> str:
     n, r = s["nominal"], s["robustness"]
     lines = [
-        f"nominal    max |z| = {n['max_pole_magnitude']:.6f} "
-        f"({'stable' if n['stable'] else 'UNSTABLE'}), resonant pair zeta = "
+        f"nominal loop: max |z| = {n['max_pole_magnitude']:.6f} "
+        f"({'stable' if n['stable'] else 'UNSTABLE'}), resonant pair ζ = "
         f"{n['resonant_damping']:.4f} at {n['resonant_f_hz']:.2f} Hz "
-        f"(plant: zeta {n['plant_resonance_damping']:.4f} at {n['plant_resonance_hz']:.2f} Hz)",
-        "sensitivity            peak dB   at Hz    Nyquist dB",
+        f"(plant: ζ = {n['plant_resonance_damping']:.4f} at {n['plant_resonance_hz']:.2f} Hz)",
+        "",
+        "sensitivity functions (eqs. 20-22 and the standard S, T, CS):",
     ]
-    for k, v in s["sensitivity"].items():
-        lines.append(f"  {k:8s} {v['peak_db']:14.2f} {v['peak_hz']:9.2f} {v['nyquist_db']:11.2f}")
-    lines.append("J_load ratio   max |z|    stable")
-    for ratio, m, st in zip(r["ratios"], r["max_pole_magnitude"], r["stable"], strict=True):
-        lines.append(f"  {ratio:8.3f} {m:12.6f}   {'yes' if st else 'NO'}")
+    rows = [[k, f"{v['peak_db']:.2f}", f"{v['peak_hz']:.2f}", f"{v['nyquist_db']:.2f}",
+             SENS_UNITS.get(k, "dB")] for k, v in s["sensitivity"].items()]
+    lines += _aligned(["function", "peak", "at [Hz]", "at Nyquist", "unit of peak, Nyquist"],
+                      rows)
+    lines += ["", "closed-loop poles over the J_load ratio grid (design kept nominal):"]
+    rows = [[f"{ratio:.3f}", f"{m:.6f}", "yes" if st else "NO"]
+            for ratio, m, st in zip(r["ratios"], r["max_pole_magnitude"], r["stable"],
+                                    strict=True)]
+    lines += _aligned(["J_load ratio", "max |z|", "stable"], rows)
+    lines.append("")
     p = s["parameters"]
     if not n["stable"]:
         lines.append("the nominal loop is unstable: no stable parameter interval around the "
                      "nominal plant; the sensitivity functions above are those of an unstable "
                      "loop")
     else:
-        lines.append(f"stable J_load ratios (bisection in [{r['search_range'][0]:g}, "
-                     f"{r['search_range'][1]:g}]): {r['min_stable_ratio']:.6g} .. "
-                     f"{r['max_stable_ratio']:.6g}")
+        lo_s, hi_s = r["search_range"]
+        lines.append(f"stable intervals (real / nominal, bisection; J_load searched in "
+                     f"[{lo_s:g}, {hi_s:g}], the others in [{p['search_range'][0]:g}, "
+                     f"{p['search_range'][1]:g}]):")
+        rows = [["J_load",
+                 _bound(r["min_stable_ratio"], lo_s, "lo") if not r["min_boundary_found"]
+                 else f"{r['min_stable_ratio']:.6g}",
+                 _bound(r["max_stable_ratio"], hi_s, "hi") if not r["max_boundary_found"]
+                 else f"{r['max_stable_ratio']:.6g}"]]
         for k in RATIO_PARAMS:
             if k in p:
-                lines.append(f"stable {k} ratios: {p[k]['min_stable_ratio']:.4g} .. "
-                             f"{p[k]['max_stable_ratio']:.4g}")
-        lines.append(f"largest stable dead time: {p['dead_time']['max_stable']} samples "
-                     f"(nominal {p['dead_time']['nominal']})")
-    lines.append(f"Np,min (eq. 16) = {s['Np_min']['Np_min']}")
+                rows.append([k, _bound(p[k]["min_stable_ratio"], p["search_range"][0], "lo"),
+                             _bound(p[k]["max_stable_ratio"], p["search_range"][1], "hi")])
+        lines += _aligned(["parameter", "from", "to"], rows)
+        dt = p["dead_time"]
+        top = (f"≥ {dt['max_stable']} (search limit)" if dt["max_stable"] >= dt["searched_up_to"]
+               else str(dt["max_stable"]))
+        lines.append(f"largest stable dead time: {top} samples (nominal {dt['nominal']})")
+        words = margin_words(s)
+        if words:
+            lines.append(words)
+    lines.append(f"Np,min (eq. 16) = {s['Np_min']['Np_min']} samples")
     for t in s.get("tuning", {}).values():
         lines.append(f"tuning sweep of {t['param']}: see --json or --out")
     return "\n".join(lines)

@@ -30,7 +30,7 @@ UNITS = {"S_un": "dB (A per rad/s)", "CS": "dB (A per rad/s)"}
 def plot_sensitivities(results: Mapping[str, SensitivityResult],
                        names: Sequence[str] = ("S_un", "S_G", "S_yn")) -> Figure:
     """Bode magnitude overlays, one panel per function (Fig. 4 b-d: ``{"n = 0": res, ...}``)."""
-    fig = Figure(figsize=(6.5, 2.4 * len(names)))
+    fig = Figure(figsize=(8.0, 2.4 * len(names)))
     axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
     for ax, name in zip(axes, names, strict=True):
         for label, r in results.items():
@@ -38,7 +38,7 @@ def plot_sensitivities(results: Mapping[str, SensitivityResult],
         ax.set_title(TITLES.get(name, name), fontsize=9)
         ax.set_ylabel(UNITS.get(name, "dB"))
         ax.grid(True, which="both", lw=0.3)
-    axes[0].legend(fontsize=8)
+    axes[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     axes[-1].set_xlabel("frequency (Hz)")
     fig.tight_layout()
     return fig

@@ -27,12 +27,20 @@ from gpcdrive.report.analysis_plots import (
     plot_sensitivities,
     plot_step_responses,
 )
-from gpcdrive.report.html import Claim, Section, Table, render
-from gpcdrive.report.tune_report import plot_robustness, plot_runs
+from gpcdrive.report.html import Claim, Section, Table, fmt_number, render
+from gpcdrive.report.timeplots import coinciding
+from gpcdrive.report.tune_report import (
+    duel_table,
+    plot_duel,
+    plot_fronts,
+    plot_robustness,
+    plot_runs,
+)
+from gpcdrive.report.tune_report import verdict_text as tune_verdict_text
+from gpcdrive.studies.autotune import comparison, tune_study
 from gpcdrive.studies.robustness import j_load_boundary, t_order_sensitivities
 from gpcdrive.studies.tuning import computation_time_table, tuning_sweep
-from gpcdrive.tune.evaluate import TuneProblem, comparison_runs
-from gpcdrive.tune.search import tune as run_tune
+from gpcdrive.tune.evaluate import TuneProblem
 from gpcdrive.tune.spec import PAPER_OPERATING_POINT
 
 # Paper values quoted for comparison (source in each name's comment)
@@ -78,10 +86,11 @@ def _verdict(ok: bool, partly: bool = False) -> str:
     return "reproduced" if ok else ("partly reproduced" if partly else "not reproduced")
 
 
-def _fig(stage: Stage, name: str, fig: Any) -> None:
+def _fig(stage: Stage, name: str, fig: Any, caption: str) -> None:
     png = figure_png(fig)
     stage.pngs[name] = png
     stage.section.figures[name] = png
+    stage.section.captions[name] = caption
 
 
 # ---- stages -----------------------------------------------------------------------------------
@@ -126,11 +135,16 @@ def stage_sensitivity(c: Config) -> Stage:
     res = {f"n = {n}": r for n, r in by_order.items()}
     summ = {n: r.summary() for n, r in by_order.items()}
     st = Stage(Section("Fig. 4: sensitivity functions for T-filter orders n = 0, 1, 2"))
-    _fig(st, "fig4_sensitivities.png", plot_sensitivities(res))
-    rows = [[n, k, summ[n][k]["peak_db"], summ[n][k]["peak_hz"], summ[n][k]["nyquist_db"]]
-            for n in (0, 1, 2) for k in ("S_G", "S_un", "S_yn")]
-    st.section.tables.append(Table(["n", "function", "peak [dB]", "at [Hz]", "Nyquist [dB]"],
-                                   rows))
+    _fig(st, "fig4_sensitivities.png", plot_sensitivities(res),
+         "Fig. 4 b-d rebuilt: magnitude of the actuating-value noise sensitivity S_un "
+         "(dB, A per rad/s), the sensitivity to multiplicative plant uncertainty S_G and the "
+         "output-noise sensitivity S_yn (dB) of the paper's design for T-filter orders "
+         "n = 0, 1, 2, up to the Nyquist frequency.")
+    units = {"S_un": "dB (A per rad/s)"}
+    rows = [[n, k, summ[n][k]["peak_db"], summ[n][k]["peak_hz"], summ[n][k]["nyquist_db"],
+             units.get(k, "dB")] for n in (0, 1, 2) for k in ("S_G", "S_un", "S_yn")]
+    st.section.tables.append(Table(["n", "function", "peak", "at [Hz]", "at Nyquist",
+                                    "unit of peak and Nyquist value"], rows))
     ny = {k: [summ[n][k]["nyquist_db"] for n in (0, 1, 2)] for k in ("S_G", "S_un", "S_yn")}
     ok_g = _monotone(ny["S_G"], increasing=False)
     ok_noise = _monotone(ny["S_un"], False) and _monotone(ny["S_yn"], False)
@@ -159,8 +173,19 @@ def stage_robustness(c: Config) -> Stage:
     st = Stage(Section("Fig. 6: robustness to the load inertia",
                        "The controller is designed for the nominal J_load and kept; the plant's "
                        "J_load is varied. Arrows point to increasing ratio."))
-    _fig(st, "fig6a_pole_map.png", plot_pole_map(rob))
-    _fig(st, "fig6bc_critical_poles.png", plot_critical_magnitudes(rob))
+    v0, v1 = float(rob.values[0]), float(rob.values[-1])
+    _fig(st, "fig6a_pole_map.png", plot_pole_map(rob),
+         f"Fig. 6a rebuilt: closed-loop poles of the fixed nominal design for J_load,real / "
+         f"J_load,nominal from {v0:g} (squares) to {v1:g} (triangles) in {ratios.size} steps, "
+         "arrows pointing to increasing ratio; the critical pairs in colour, the other poles "
+         "grey, the zeros of the reference-to-speed transfer as black circles. Right: zoom on "
+         "the critical pairs with the unit circle.")
+    _fig(st, "fig6bc_critical_poles.png", plot_critical_magnitudes(rob),
+         "Fig. 6 b-c rebuilt: magnitude of the two critical closed-loop pole pairs versus the "
+         "load-inertia ratio. Branches are tracked by continuity (assignment between "
+         "neighbouring ratios, refined where poles come close; where a complex pair splits "
+         "into two real poles the branch follows the larger one), so the curves do not depend "
+         "on the grid.")
     cm = rob.critical_magnitudes
     st.section.tables.append(Table(
         ["ratio", "max |z|", "stable", "|z| pair 1", "|z| pair 2", "resonant ζ"],
@@ -177,6 +202,7 @@ def stage_robustness(c: Config) -> Stage:
         "weights on SI signals, k_T = 1.71 Nm/A and d = 1 assumed; the paper states none of "
         "these (see 'Units of the weights')"))
     rng = " / ".join(f"{cm[:, k].min():.4f}-{cm[:, k].max():.4f}" for k in range(cm.shape[1]))
+    rng = f"{rng} (pairs 1 / 2, tracked by continuity)"
     paper = " / ".join(f"{v[0]}-{v[1]}" for v in PAPER_FIG6_RANGES.values())
     st.claims.append(Claim(
         "Fig. 6 b-c", f"critical pole magnitudes lie in {paper}", _verdict(False),
@@ -196,8 +222,11 @@ def stage_backlash(c: Config) -> Stage:
     r_b, r_0 = cb.simulate(), c0.simulate()
     m_b, m_0 = run_metrics(r_b), run_metrics(r_0)
     st = Stage(Section("Fig. 7: backlash 2.52° (40 → 50 → 40 rad/s, i_S,max = 8 A)"))
-    _fig(st, "fig7_backlash.png", plot_step_responses({"backlash 2.52°": r_b,
-                                                       "no backlash": r_0}))
+    runs = {"backlash 2.52°": r_b, "no backlash": r_0}
+    _fig(st, "fig7_backlash.png", plot_step_responses(runs),
+         "Fig. 7 rebuilt: motor speed, q-current reference i_sq* and shaft torque for the "
+         "40 → 50 → 40 rad/s steps with a 2.52° backlash gap (solid) and without backlash "
+         "(dashed), same design and limits. " + _overlap_note(runs))
     st.section.tables.append(_metrics_table({"backlash 2.52°": m_b, "no backlash": m_0}))
     sizes = np.abs(np.diff([FIG7["sim.w0"]] + [w for _, w in FIG7["sim.steps"]]))
     reached = all(abs(s["final_speed_error"]) < 0.01 * dw
@@ -205,8 +234,8 @@ def stage_backlash(c: Config) -> Stage:
     st.claims.append(Claim(
         "Sec. IV-B, Fig. 7", "with an unmodelled 2.52° backlash the GPC remains stable and the "
         "commanded speeds are reached", _verdict(bool(m_b["stable"]) and reached),
-        f"stable = {m_b['stable']}; final errors "
-        + ", ".join(f"{s['final_speed_error']:.3g} rad/s" for s in m_b["steps"]),
+        f"{m_b['stability_reason']}; final errors "
+        + ", ".join(f"{_num(s['final_speed_error'])} rad/s" for s in m_b["steps"]),
         "dead-zone backlash model; criterion: run stable and |final error| < 1 % of the step"))
     more = m_b["run_peak_shaft_torque_Nm"] > m_0["run_peak_shaft_torque_Nm"]
     st.claims.append(Claim(
@@ -228,19 +257,23 @@ def stage_delta(c: Config) -> Stage:
             cd = cf.with_overrides({"gpc.delta": dl})
             runs[f"δ = {dl:g}"] = cd.simulate(cd.design(warn_unstable=False))
         _fig(st, f"fig{fig_no}_delta_Np{Np}.png",
-             plot_step_responses(runs, t_window=(0.0, FIG89["sim.t_end"])))
+             plot_step_responses(runs, t_window=(0.0, FIG89["sim.t_end"])),
+             f"Fig. {fig_no} rebuilt: motor speed, i_sq* and shaft torque of the 40 → 43 rad/s "
+             f"step at N_p = {Np}, λ = 10 for δ = " + ", ".join(f"{d:g}" for d in DELTAS)
+             + " (solid, dashed, dotted). " + _overlap_note(runs))
         tab = tuning_sweep(cf, "delta", DELTAS, simulate=True, robustness=False)
         st.section.tables.append(_tuning_table(tab, f"Fig. {fig_no}: N_p = {Np}"))
         ov = [r["overshoot_pct"] for r in tab.rows]
         ts = [r["settling_time_s"] for r in tab.rows]
-        all_stable = all(bool(r["sim_stable"]) for r in tab.rows)
+        all_stable = all(_row_stable(r) for r in tab.rows)
         ok_ov, ok_ts = _monotone(ov, True) and all_stable, _monotone(ts, False) and all_stable
         st.claims.append(Claim(
             f"Sec. III-C, Fig. {fig_no}", f"at N_p = {Np}: larger δ → larger overshoot and "
             "shorter settling time", _verdict(ok_ov and ok_ts, ok_ov or ok_ts),
             "δ = " + ", ".join(f"{d:g}" for d in DELTAS) + ": overshoot "
-            + ", ".join(_f(v, "%") for v in ov) + "; settling " + ", ".join(_f(v, " s") for v in ts)
-            + "; stable " + ", ".join(str(r["sim_stable"]) for r in tab.rows),
+            + ", ".join(_f(v, "%") for v in ov) + "; settling " + ", ".join(_ts(v) for v in ts)
+            + "; stable (poles and simulation) "
+            + ", ".join("yes" if _row_stable(r) else "no" for r in tab.rows),
             "step 40 → 43 rad/s read off the figure axes; criterion: every run stable and a "
             "monotone change of at least 5 %"))
         st.summary[f"Np{Np}"] = tab.rows
@@ -264,7 +297,7 @@ def stage_trends(c: Config) -> Stage:
         st.claims.append(Claim(
             src, text, _verdict(ok_ov and ok_ts, ok_ov or ok_ts),
             f"{param} = " + ", ".join(f"{v:g}" for v in values) + ": overshoot "
-            + ", ".join(_f(v, "%") for v in ov) + "; settling " + ", ".join(_f(v, " s") for v in ts)
+            + ", ".join(_f(v, "%") for v in ov) + "; settling " + ", ".join(_ts(v) for v in ts)
             + "; max |z| " + ", ".join(f"{r['max_pole_magnitude']:.5f}" for r in tab.rows)))
         st.summary[param] = tab.rows
     tab = tuning_sweep(base, "Nu", (1, 2, 3), simulate=True, robustness=False)
@@ -275,7 +308,7 @@ def stage_trends(c: Config) -> Stage:
     st.claims.append(Claim(
         "Sec. III-B, eq. (14)", "N_u > 1 improves the performance only marginally",
         _verdict(gain is not None and gain < 0.1),
-        "N_u = 1, 2, 3: settling " + ", ".join(_f(v, " s") for v in ts) + "; overshoot "
+        "N_u = 1, 2, 3: settling " + ", ".join(_ts(v) for v in ts) + "; overshoot "
         + ", ".join(_f(v, "%") for v in ov),
         "criterion: settling time improves by < 10 %"))
     st.summary["Nu"] = tab.rows
@@ -317,20 +350,24 @@ def stage_pi(c: Config) -> Stage:
             label = f"{ctl.upper()}, backlash {bl:g}°"
             runs[label] = cc.simulate()
             mets[label] = run_metrics(runs[label])
-    _fig(st, "gpc_vs_pi.png", plot_step_responses({k: v for k, v in runs.items()
-                                                   if "backlash 0°" in k}))
+    shown = {k: v for k, v in runs.items() if "backlash 0°" in k}
+    _fig(st, "gpc_vs_pi.png", plot_step_responses(shown),
+         "GPC (solid) and PI (dashed) on the same plant without backlash, same current limit "
+         "and 40 → 50 → 40 rad/s steps: motor speed, i_sq* and shaft torque. "
+         + _overlap_note(shown))
     st.section.tables.append(_metrics_table(mets))
     g0, p0 = mets["GPC, backlash 0°"], mets["PI, backlash 0°"]
-    less_torque = g0["peak_shaft_torque_Nm"] < p0["peak_shaft_torque_Nm"]
-    not_slower = (g0["settling_time_s"] is not None and p0["settling_time_s"] is not None
-                  and g0["settling_time_s"] <= 1.2 * p0["settling_time_s"])
+    less_torque = g0["worst_peak_shaft_torque_Nm"] < p0["worst_peak_shaft_torque_Nm"]
+    not_slower = (g0["worst_settling_time_s"] is not None
+                  and p0["worst_settling_time_s"] is not None
+                  and g0["worst_settling_time_s"] <= 1.2 * p0["worst_settling_time_s"])
     st.claims.append(Claim(
         "Sec. VI (conclusion)", "the GPC decreases torsional vibrations without decreasing the "
         "speed-control dynamics (vs conventional control)", _verdict(less_torque and not_slower,
                                                                     less_torque or not_slower),
-        f"peak shaft torque GPC {g0['peak_shaft_torque_Nm']:.1f} Nm vs PI "
-        f"{p0['peak_shaft_torque_Nm']:.1f} Nm; settling GPC {_f(g0['settling_time_s'], ' s')} vs"
-        f" PI {_f(p0['settling_time_s'], ' s')}",
+        f"worst over both steps: peak shaft torque GPC {g0['worst_peak_shaft_torque_Nm']:.1f} "
+        f"Nm vs PI {p0['worst_peak_shaft_torque_Nm']:.1f} Nm; settling GPC "
+        f"{g0['worst_settling_text']} vs PI {p0['worst_settling_text']}",
         f"PI tuned by '{c['pi']['tuning']}' on the rigid-body model (the paper compares with no "
         "specific PI); criterion: less shaft torque and settling no more than 20 % longer"))
     st.summary = {k: _short(v) for k, v in mets.items()}
@@ -352,8 +389,11 @@ def stage_drive(c: Config) -> Stage:
         "(U_DC = 565 V) with one period of PWM delay, current-model flux estimator; the speed "
         "controller is the same design. Compared with the design model, where the current loop "
         "is a pure dead time (eq. 5), for a small 40 → 41 rad/s step without active limits."))
-    _fig(st, "fig2b_foc_vs_design_model.png",
-         plot_step_responses({"IM + R-FOC drive": r_f, "design model (dead time)": r_m}))
+    runs = {"IM + R-FOC drive": r_f, "design model (dead time)": r_m}
+    _fig(st, "fig2b_foc_vs_design_model.png", plot_step_responses(runs),
+         "The same GPC on the full induction-machine drive with R-FOC (solid) and on the "
+         "design model with a dead-time current loop (dashed), 40 → 41 rad/s: motor speed, "
+         "i_sq* and shaft torque. " + _overlap_note(runs))
     st.section.tables.append(_metrics_table({"IM + R-FOC drive": m_f,
                                              "design model (dead time)": m_m}))
     ok = dev < 0.1 * 1.0
@@ -361,7 +401,7 @@ def stage_drive(c: Config) -> Stage:
         "Sec. II, eq. (5)", "with a current loop much faster than the speed loop, the inner "
         "loop can be approximated by a dead time in the GPC synthesis", _verdict(ok),
         f"max |speed difference| full drive vs design model = {dev:.4f} rad/s for a 1 rad/s "
-        f"step; settling {_f(m_f['settling_time_s'], ' s')} vs {_f(m_m['settling_time_s'], ' s')}",
+        f"step; settling {m_f['worst_settling_text']} vs {m_m['worst_settling_text']}",
         "machine preset of docs/foc.md (assumed data giving k_T = 1.71 Nm/A); criterion: "
         "deviation < 10 % of the step"))
     st.summary = {"max_speed_deviation_rad_s": dev, "foc": _short(m_f), "design_model":
@@ -371,46 +411,88 @@ def stage_drive(c: Config) -> Stage:
 
 
 def stage_tuning(c: Config) -> Stage:
-    """The robust design the paper's title promises, searched by ``gpcdrive tune``."""
-    t = c["tune"]
+    """The robust design the paper's title promises, and the duel with a PI tuned the same
+    way (issue #14), searched by ``gpcdrive tune``."""
     problem = TuneProblem.from_config(c)
-    res = run_tune(problem, n_samples=t["samples"], refine_budget=t["refine_budget"],
-                   n_starts=t["refine_starts"], seed=t["seed"], workers=t["workers"] or None,
-                   verify_points=c["analysis"]["ratio_points"], max_pareto=t["max_pareto"])
+    res = tune_study(c, problem, workers=c["tune"]["workers"] or None)
     st_ = res["settings"]
-    cand = {k: st_[k] for k in ("Np", "Nu", "lam", "delta", "tau", "T_order", "delta_ramp")}
-    runs = comparison_runs(problem, {"tuned GPC": cand, "paper point": dict(PAPER_OPERATING_POINT),
-                                     "PI": None}, res["verify_ratio_points"])
-    summaries = {"tuned GPC": res, "paper point": res["paper_operating_point"],
-                 "PI": res["pi_baseline"]}
+    runs, summaries, sens = comparison(problem, res)
     st = Stage(Section(
-        "Robust tuning over J_load ratio 0.5-1.5 (gpcdrive tune)",
-        f"A Sobol search over N_p, N_u, λ, τ and n with local refinement "
-        f"({res['candidates_evaluated']} candidates, {res['search_time_s']:.1f} s); every "
-        "returned design re-verified by analysis on every plant of the set and by simulation, "
-        "including a backlash case. Specification: [tune] section of the configuration."))
-    _fig(st, "tuning_robustness.png", plot_robustness(summaries))
-    _fig(st, "tuning_responses.png", plot_runs(runs))
+        "Robust tuning over J_load ratio 0.5-1.5, and the duel with a tuned PI (gpcdrive tune)",
+        f"GPC and PI searched the same way on the same spec and plants (Sobol + refinement; "
+        f"GPC: N_p, N_u, λ(j), δ(j), a full T, N1, a reference prefilter — "
+        f"{res['candidates_evaluated']} candidates; PI: gains, feedback low-pass and notch, "
+        f"reference prefilter — {res['pi_candidates_evaluated']} candidates); every returned "
+        "design re-verified by analysis on every plant of the set and by simulation, "
+        "including a backlash case. Specification: [tune] section of the configuration. "
+        "Verdict: " + tune_verdict_text(res)))
+    _fig(st, "tuning_fronts.png", plot_fronts(res),
+         "The duel: Pareto fronts of the GPC (blue) and the PI (orange) over the five figures "
+         "(four projections); stars: the chosen GPC, the tuned PI and the PI baseline.")
+    _fig(st, "tuning_duel.png", plot_duel(runs, res, sens),
+         "The duel on the worst plant of the set: chosen GPC vs tuned PI — motor speed, shaft "
+         "torque, i_sq* (top) and S_un, S_yn, |S| (bottom).")
+    _fig(st, "tuning_robustness.png", plot_robustness(summaries),
+         "Robust tuning: largest closed-loop pole magnitude (top) and damping ratio of the "
+         "resonant pair and of the least damped oscillatory pair (bottom) versus the "
+         "load-inertia ratio, for the searched GPC, the paper's operating point, the tuned PI "
+         "and the PI baseline, each designed for ratio 1.")
+    _fig(st, "tuning_responses.png", plot_runs(runs),
+         "Robust tuning: motor speed, shaft torque and i_sq* of every simulated plant of the "
+         "set (blue to red: increasing J_load ratio; black: the backlash case), one column "
+         "per controller.")
+    st.section.tables.append(duel_table(res))
     cols = ("max_pole_magnitude_over_set", "min_damping_over_set",
             "min_damping_all_modes_over_set", "overshoot_pct", "settling_time_s",
-            "peak_shaft_torque_Nm", "S_un_peak_db", "verified")
-    st.section.tables.append(Table(["controller", *cols],
-                                   [[k, *(v.get(cc) for cc in cols)] for k, v in
-                                    summaries.items()], "worst case over the plant set"))
+            "peak_shaft_torque_Nm", "S_un_peak_db", "S_yn_peak_db", "verified")
+    names = {"tuned": "tuned GPC", "paper": "paper point", "pi_tuned": "tuned PI",
+             "pi": "PI baseline"}
+    st.section.tables.append(Table(
+        ["controller", *cols],
+        [[names[k], *(_ts(v.get(cc)) if cc == "settling_time_s" else v.get(cc)
+                      for cc in cols)]
+         for k, v in summaries.items()],
+        "worst case over the plant set (J_load ratio grid and the backlash case)"))
     paper = res["paper_operating_point"]
+    spec_mag, spec_zeta = problem.spec.max_pole_magnitude, problem.spec.zeta_min
+    paper_ok = (paper["max_pole_magnitude_over_set"] <= spec_mag
+                and paper["min_damping_over_set"] >= spec_zeta)
+    paper_stable = paper["max_pole_magnitude_over_set"] < 1.0
+    op = dict(PAPER_OPERATING_POINT)
     st.claims.append(Claim(
-        "Title, Sec. IV", "an appropriately tuned GPC is robust to the load-inertia range "
-        "0.5-1.5 and damps the torsional resonance", _verdict(bool(res["found"])),
-        f"tuned: N_p = {st_['Np']}, N_u = {st_['Nu']}, λ = {st_['lam']:.3g}, δ = "
-        f"{st_['delta']:.3g}, T = (1 - {st_['tau']:.3g} z^-1)^{st_['T_order']}: max |z| "
+        "Title, Sec. IV", "the paper's tuning (N_p = {Np}, N_u = {Nu}, λ = {lam:g}, δ = "
+        "{delta:g}, T = (1 - {tau:g} z^-1)^{T_order}) is robust to the load-inertia range "
+        "0.5-1.5 and damps the torsional resonance".format(**op),
+        _verdict(paper_ok, paper_stable),
+        f"the paper's design over the set: max |z| {paper['max_pole_magnitude_over_set']:.5f}"
+        f" ({'stable' if paper_stable else 'NOT stable'} on the whole set), resonant ζ >= "
+        f"{paper['min_damping_over_set']:.3f}; criterion: max |z| <= {spec_mag:g} and ζ >= "
+        f"{spec_zeta:g} on every plant of the set ([tune] spec)",
+        "SI weights, k_T = 1.71 Nm/A and d = 1 assumed (the paper states none of these)"))
+    st.claims.append(Claim(
+        "Title, Sec. IV", "a GPC can be tuned to be robust to the load-inertia range 0.5-1.5 "
+        "and to damp the torsional resonance (judged here on a design found by search, not "
+        "on the paper's tuning)", _verdict(bool(res["found"])),
+        f"searched: N_p = {st_['Np']}, N_u = {st_['Nu']}, N1 = {st_['N1']}, T = "
+        f"[{', '.join(f'{x:.4g}' for x in st_['T'])}]: max |z| "
         f"{res['max_pole_magnitude_over_set']:.4f}, resonant ζ >= "
-        f"{res['min_damping_over_set']:.3f}; the paper's operating point: max |z| "
-        f"{paper['max_pole_magnitude_over_set']:.4f}, ζ >= {paper['min_damping_over_set']:.3f}",
+        f"{res['min_damping_over_set']:.3f} over the set",
         "found by search, not by the paper's rules (N_u = 1, long N_p); SI weights"))
-    st.summary = {"settings": st_, "found": res["found"],
+    st.claims.append(Claim(
+        "Sec. V, conclusion", "the GPC damps the torsional vibration better than conventional "
+        "(PI) control without losing speed — judged as: a GPC that beats the tuned PI and the "
+        "PI baseline on all five figures (settling time, resonant damping, peak shaft torque, "
+        "S_un peak, S_yn peak) over the whole set", _verdict(bool(res["dominates_pi"])),
+        tune_verdict_text(res),
+        "PI tuned by the same search (gains, feedback low-pass / notch, prefilter) on the same "
+        "spec and plants; S_un, S_yn are the paper's T-weighted forms (eqs. 21-22)"))
+    st.summary = {"settings": st_, "found": res["found"], "dominates_pi": res["dominates_pi"],
                   **{k: res.get(k) for k in cols if k != "verified"},
                   "paper_operating_point": {k: paper.get(k) for k in cols},
+                  "pi_tuned": {k: res["pi_tuned"].get(k) for k in cols},
+                  "pi_tuned_parameters": res["pi_tuned"]["parameters"],
                   "pi_baseline": {k: res["pi_baseline"].get(k) for k in cols},
+                  "duel": res["duel"],
                   "candidates_evaluated": res["candidates_evaluated"],
                   "search_time_s": res["search_time_s"]}
     return st
@@ -437,14 +519,15 @@ def stage_units(c: Config) -> Stage:
         m = run_metrics(cv.with_overrides(
             {k: v for k, v in FIG89.items() if k not in ("gpc.lam", "control.i_max")}).simulate(d))
         rows.append([label, d.reference_gain, *rob.max_pole_magnitude.tolist(),
-                     m["overshoot_pct"], m["settling_time_s"]])
+                     m["overshoot_pct"], m["settling_text"] if "settling_text" in m
+                     else _ts(m["settling_time_s"])])
         summ[label] = {"reference_gain": d.reference_gain,
                        "max_pole_magnitude_ratio_0.5_1_1.5": rob.max_pole_magnitude.tolist(),
                        "overshoot_pct": m["overshoot_pct"],
                        "settling_time_s": m["settling_time_s"]}
     st.section.tables.append(Table(
         ["signal units", "Σ K [A/(rad/s)]", "max |z| at ratio 0.5", "at 1.0", "at 1.5",
-         "overshoot [%]", "settling [s]"], rows,
+         "overshoot [%]", "2 % settling time"], rows,
         "λ, δ of the configuration; step 40 → 43 rad/s"))
     st.summary = summ
     return st
@@ -457,25 +540,74 @@ def _f(v: float | None, unit: str = "") -> str:
     return "—" if v is None else f"{v:.3g}{unit}"
 
 
-METRIC_COLS = ("overshoot_pct", "settling_time_s", "rise_time_s", "peak_shaft_torque_Nm",
-               "peak_current_A", "final_speed_error", "stable")
+def _num(v: float | None) -> str:
+    """A number for claim text: rounding noise below 1e-9 reads 0 (see html.fmt_number)."""
+    return "—" if v is None else fmt_number(float(v), 3)
+
+
+def _ts(v: float | None) -> str:
+    """A settling time in words: None or inf (the tuner's "not settled") → "not settled"."""
+    if v is None or not np.isfinite(v):
+        return "not settled"
+    return f"{v:.3g} s"
+
+
+def _row_stable(r: dict[str, Any]) -> bool:
+    """Verdict of a tuning-sweep row: the simulation converges AND max |z| < 1."""
+    lin = r.get("max_pole_magnitude")
+    return bool(r.get("sim_stable", True)) and (lin is None or lin < 1.0)
+
+
+def _overlap_note(runs: dict[str, Any]) -> str:
+    """Caption sentence on coinciding traces, computed (timeplots.coinciding), per signal."""
+    notes = []
+    for sig, what in (("w_drive", "speeds"), ("i_sq_ref", "currents i_sq*"),
+                      ("M_shaft", "shaft torques")):
+        groups = coinciding(runs, sig)
+        for g in groups:
+            notes.append(f"the {what} of {', '.join(g)} coincide (within 0.1 % of the range: "
+                         "the line styles keep all of them visible)")
+    if not notes:
+        return "No two traces coincide."
+    return notes[0][0].upper() + "; ".join(notes)[1:] + "."
+
+
+METRIC_COLS = ("worst_overshoot_pct", "worst_settling_time_s", "worst_peak_shaft_torque_Nm",
+               "worst_peak_current_A", "worst_final_speed_error", "max_pole_magnitude",
+               "stable")
+"""Run-table columns: the worst over all steps of each run, max |z| and the run verdict."""
 
 
 def _short(m: dict[str, Any]) -> dict[str, Any]:
-    return {k: m.get(k) for k in (*METRIC_COLS, "run_peak_shaft_torque_Nm", "steps")}
+    keys = ("overshoot_pct", "settling_time_s", "rise_time_s", "peak_shaft_torque_Nm",
+            "peak_current_A", "final_speed_error", *METRIC_COLS, "worst_settling_text",
+            "stability_reason", "run_peak_shaft_torque_Nm", "steps")
+    return {k: m.get(k) for k in keys}
 
 
 def _metrics_table(mets: dict[str, dict[str, Any]]) -> Table:
-    return Table(["run", *METRIC_COLS], [[k, *(m.get(c) for c in METRIC_COLS)]
-                                        for k, m in mets.items()], "first reference step")
+    def cell(m: dict[str, Any], c: str) -> Any:
+        return m.get("worst_settling_text") if c == "worst_settling_time_s" else m.get(c)
+
+    return Table(["run", *METRIC_COLS], [[k, *(cell(m, c) for c in METRIC_COLS)]
+                                        for k, m in mets.items()],
+                 "worst over all reference steps of each run; stable = closed-loop poles of "
+                 "the simulated loop inside the unit circle and the simulated response "
+                 "converging")
 
 
 def _tuning_table(tab: Any, caption: str) -> Table:
     cols = [c for c in ("max_pole_magnitude", "resonant_zeta", "overshoot_pct",
-                        "settling_time_s", "peak_shaft_torque_Nm", "peak_current_A",
-                        "sim_stable") if c in tab.columns]
-    return Table([tab.param, *cols], [[v, *(r[c] for c in cols)]
-                                     for v, r in zip(tab.values, tab.rows, strict=True)], caption)
+                        "settling_time_s", "peak_shaft_torque_Nm", "peak_current_A")
+            if c in tab.columns]
+
+    def cell(r: dict[str, Any], c: str) -> Any:
+        return _ts(r[c]) if c == "settling_time_s" else r[c]
+
+    rows = [[v, *(cell(r, c) for c in cols), _row_stable(r)]
+            for v, r in zip(tab.values, tab.rows, strict=True)]
+    return Table([tab.param, *cols, "stable"], rows,
+                 f"{caption} (first step; stable = max |z| < 1 and the simulation converges)")
 
 
 STAGES: list[tuple[str, Callable[[Config], Stage]]] = [

@@ -32,8 +32,14 @@ from gpcdrive.exec.chunked import atomic_write_lines
 from gpcdrive.jsonio import dumps
 from gpcdrive.studies.batch import SUMMARY_KEYS, check_grid, run_sweep, sweep_study
 
-TABLE_KEYS = ("overshoot_pct", "settling_time_s", "peak_shaft_torque_Nm", "peak_current_A",
-              "iae", "stable")
+TABLE_KEYS = ("worst_overshoot_pct", "worst_settling_text", "worst_peak_shaft_torque_Nm",
+              "worst_peak_current_A", "run_iae", "max_pole_magnitude", "stable")
+TABLE_HEADERS = {"worst_overshoot_pct": "overshoot %", "worst_settling_text": "t_settle (2 %)",
+                 "worst_peak_shaft_torque_Nm": "M_shaft,max Nm",
+                 "worst_peak_current_A": "i_sq,max A", "run_iae": "IAE rad",
+                 "max_pole_magnitude": "max |z|", "stable": "stable"}
+"""Table columns: the worst over all steps of each run (``worst_*``), the run's IAE, the
+largest closed-loop pole magnitude of the simulated loop and the run verdict."""
 
 
 def _split_top(text: str) -> list[str]:
@@ -104,23 +110,31 @@ def parse_grid(items: tuple[str, ...], grid_file: str | None) -> dict[str, list[
     return spec
 
 
-def _fmt(v: Any) -> str:
+def _fmt(v: Any, key: str = "") -> str:
     if v is None:
-        return "-"
+        return "—"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
     if isinstance(v, float):
-        return f"{v:.4g}"
+        return f"{v:.6f}" if key == "max_pole_magnitude" else f"{v:.4g}"
     if isinstance(v, list):
         return json.dumps(v)
     return str(v)
 
 
 def rows_table(rows: list[dict[str, Any]], keys: list[str]) -> str:
-    """Plain-text table of the grid keys and the main metrics."""
+    """Plain-text table of the grid keys and the main metrics (worst over each run's steps),
+    then one line per run that is not stable saying why."""
     cols = keys + list(TABLE_KEYS)
-    body = [[_fmt(r.get(c)) for c in cols] for r in rows]
-    widths = [max(len(x) for x in [c, *(b[i] for b in body)]) for i, c in enumerate(cols)]
-    lines = ["  ".join(c.rjust(w) for c, w in zip(cols, widths, strict=True))]
+    head = [TABLE_HEADERS.get(c, c) for c in cols]
+    body = [[_fmt(r.get(c), c) for c in cols] for r in rows]
+    widths = [max(len(x) for x in [h, *(b[i] for b in body)]) for i, h in enumerate(head)]
+    lines = ["  ".join(c.rjust(w) for c, w in zip(head, widths, strict=True))]
     lines += ["  ".join(x.rjust(w) for x, w in zip(b, widths, strict=True)) for b in body]
+    for r in rows:
+        if not r.get("stable", True) and r.get("stability_reason"):
+            point = ", ".join(f"{k}={_fmt(r.get(k))}" for k in keys)
+            lines.append(f"{point}: {r['stability_reason']}")
     return "\n".join(lines)
 
 

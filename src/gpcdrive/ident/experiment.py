@@ -71,16 +71,11 @@ def run_experiment(config: Config, excitation: Excitation | np.ndarray) -> Exper
 def _closed_loop(ec: Config, r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(i_sq*, measured motor speed, load speed) of the run of ``ec`` with excitation r."""
     foc = ec["sim"]["drive"] == "foc"
-    if hasattr(ec, "mechanics"):  # the object API of #12 (plant, controller, scenario)
-        if foc:
-            out = foc_sim.build_foc_run(ec.foc_drive(), ec.controller(), ec.scenario(),
-                                        excitation=r).run()
-        else:
-            out = simmod.pack_two_mass(ec.mechanics(), ec.controller(), ec.scenario(), r).run()
-    elif foc:  # the configuration-driven API before #12 (transitional)
-        out = foc_sim.build_foc_scenario(ec, excitation=r).run()
+    if foc:  # the object API of #12 (plant, controller, scenario)
+        out = foc_sim.build_foc_run(ec.foc_drive(), ec.controller(), ec.scenario(),
+                                    excitation=r).run()
     else:
-        out = simmod.run_scenario_arrays(simmod.build_scenario(ec, excitation=r))
+        out = simmod.pack_two_mass(ec.mechanics(), ec.controller(), ec.scenario(), r).run()
     if foc:
         return out[fk.O_IQ_REF], out[fk.O_W_MEAS], out[fk.O_W_LOAD]
     return out[sk.SIG_I_SQ_REF], out[sk.SIG_W_MEAS], out[sk.SIG_W_LOAD]

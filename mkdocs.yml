@@ -14,6 +14,7 @@ nav:
   - Induction-machine drive: foc.md
   - C code: codegen.md
   - Tuning: tuning.md
+  - Scale-out (Dask, Monte-Carlo): scale-out.md
   - Browser app: app.md
   - API reference:
       - Plant: api/plant.md

@@ -44,6 +44,29 @@ def _changes(page, n: int) -> list[dict]:
     return recs
 
 
+DRAG_JS = """async ([steps, dt]) => {
+  const el = document.querySelector('[data-slider-for="gpc.Np"]');
+  const r0 = window.gpcApp.renders;
+  let last = 0;
+  for (let k = 0; k < steps; k++) {
+    el.value = String(500 + 10 * k);
+    el.dispatchEvent(new Event('input'));
+    last = performance.now();
+    await new Promise((res) => setTimeout(res, dt));
+  }
+  while (window.gpcApp.inflight || window.gpcApp.pending || window.gpcApp.drawnAt < last) {
+    await new Promise((res) => setTimeout(res, 5));
+  }
+  return {renders: window.gpcApp.renders - r0, final_ms: window.gpcApp.drawnAt - last};
+}"""
+
+
+def _drag(page, n: int, steps: int = 30, dt_ms: int = 16) -> list[dict]:
+    """A slider dragged over ``steps`` positions, one input event every ``dt_ms``: how many
+    renders it caused (coalescing) and the time from the last input to its views drawn."""
+    return [page.evaluate(DRAG_JS, [steps, dt_ms]) for _ in range(n)]
+
+
 def _stats(recs: list[dict], key: str) -> list[float]:
     xs = sorted(r[key] for r in recs)
     p90 = xs[min(len(xs) - 1, int(round(0.9 * (len(xs) - 1))))]
@@ -82,6 +105,13 @@ def main() -> None:
                 rows.append([label, what, med, p90, mx])
             rows.append([label, f"changes within {TARGET_MS:.0f} ms (input -> drawn)",
                          f"{within}/{n}", "", ""])
+        drags = _drag(page, 3 if args.quick else 8)
+        payload["drag"] = drags
+        fin = sorted(d["final_ms"] for d in drags)
+        rows.append(["N_p slider drag (30 inputs, 16 ms apart)",
+                     "last input -> its views drawn", statistics.median(fin), "", fin[-1]])
+        rows.append(["N_p slider drag (30 inputs, 16 ms apart)", "renders per drag (coalesced)",
+                     statistics.median(d["renders"] for d in drags), "", ""])
         browser.close()
     with open("/proc/loadavg") as f:
         load = float(f.read().split()[0])

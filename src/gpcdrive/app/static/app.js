@@ -175,6 +175,7 @@
         render(v);
         const t2 = performance.now();
         app.renders += 1;
+        app.drawnAt = t2;
         document.body.dataset.renders = String(app.renders);
         const rec = { ms: t2 - since, server_ms: v.server_ms, fetch_ms: t1 - t0,
           draw_ms: t2 - t1, frame_ms: null };

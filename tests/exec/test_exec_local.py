@@ -174,3 +174,46 @@ def test_linear_verdict_is_reused_only_for_the_same_loop():
     assert linear_max_pole_magnitude(heavier, d, sc) == rst.max_pole_magnitude(model) > 1.0
     other = base.with_overrides({"gpc.Np": 200}).design(warn_unstable=False)
     assert linear_max_pole_magnitude(p, other, sc) == pytest.approx(1.000056, abs=1e-6)
+
+
+def test_a_million_point_grid_is_never_expanded():
+    import pickle
+
+    from cli_assert import assert_bad_input
+    from click.testing import CliRunner
+
+    from gpcdrive.cli.main import cli
+
+    base = cfg.load(overrides=SHORT)
+    spec = {"sim.J_load_ratio": [0.5 + k * 1e-3 for k in range(1000)],
+            "plant.backlash_deg": [k * 1e-3 for k in range(1000)]}
+    t0 = time.perf_counter()
+    st = sweep_study(base, spec)
+    assert st.n == 10**6 and time.perf_counter() - t0 < 5.0  # no 10^6 dicts built
+    # a task carries the grid spec (2000 values), not a million override dicts
+    assert len(pickle.dumps(st.chunk_payload(st.n_chunks - 1))) < 200_000
+    assert grid_point(spec, st.n - 1) == {"sim.J_load_ratio": spec["sim.J_load_ratio"][-1],
+                                          "plant.backlash_deg": spec["plant.backlash_deg"][-1]}
+    # without --out such a sweep would have to be held in memory: refused, naming --out
+    args = ["sweep", *[a for s in SHORT for a in ("--set", s)],
+            "--grid", "sim.J_load_ratio=" + ",".join(map(str, spec["sim.J_load_ratio"])),
+            "--grid", "plant.backlash_deg=" + ",".join(map(str, spec["plant.backlash_deg"]))]
+    assert_bad_input(CliRunner().invoke(cli, args), "--out")
+
+
+def test_cli_sweep_out_streams_and_resumes(tmp_path):
+    from click.testing import CliRunner
+
+    from gpcdrive.cli.main import cli
+
+    args = ["sweep", *[a for s in SHORT for a in ("--set", s)], "--grid",
+            "sim.J_load_ratio=0.8,0.9,1.0,1.1", "--workers", "1", "--chunk-size", "1",
+            "--out", str(tmp_path)]
+    r1 = CliRunner().invoke(cli, args)
+    assert r1.exit_code == 0, r1.output
+    csv1 = (tmp_path / "sweep.csv").read_text()
+    assert len(csv1.splitlines()) == 5 and len(list((tmp_path / "parts").glob("part-*"))) == 4
+    (tmp_path / "parts" / "part-000002.jsonl").unlink()  # as if killed before chunk 2
+    r2 = CliRunner().invoke(cli, args)
+    assert r2.exit_code == 0 and "resumed: 3 of 4 chunks" in r2.stdout, r2.output
+    assert (tmp_path / "sweep.csv").read_text() == csv1

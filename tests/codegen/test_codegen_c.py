@@ -273,7 +273,8 @@ def test_cli_writes_files_or_nothing(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["spd.c", "spd.h"]
     assert "typedef float spd_real_t;" in (out / "spd.h").read_text()
     for args in (["--prefix", "1x"], ["--float", "half"], ["--set", "gpc.Np=0"],
-                 ["--set", "gpc.tau=1.5"]):
+                 ["--set", "gpc.tau=1.5"], ["--target", "avr"],
+                 ["--set", "control.w_max_rad_s=1e40"], ["--set", "control.w_max_rad_s=-1"]):
         bad = tmp_path / ("bad" + str(abs(hash(tuple(args)))))
         res = r.invoke(codegen, ["--out", str(bad), *args])
         assert res.exit_code == 2

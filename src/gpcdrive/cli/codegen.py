@@ -130,12 +130,12 @@ def _cortex_m4(c: Config, args: dict[str, Any], P: str, out: Path) -> dict[str, 
                           directory=Path(tmp), count_steps=M4_COUNT_STEPS)
         files = [str(ws.write(name, (Path(tmp) / name).read_bytes())) for name in keep]
         ins = r.insns_per_step
-        report = {"steps": len(r.target_lines), "bit_identical": r.identical,
+        report: dict[str, Any] = {"steps": len(r.target_lines), "bit_identical": r.identical,
                   "ctl_text_bytes": r.ctl_text_bytes, "step_fn_bytes": r.step_fn_bytes,
                   "insns_per_step_max": max(ins) if ins else None,
                   "insns_per_step_min": min(ins) if ins else None,
                   "step_fn_insns_static": r.step_fn_insns_static,
-              "counted_steps": len(ins), "machine": "mps2-an386 (QEMU)"}
+                  "counted_steps": len(ins), "machine": "mps2-an386 (QEMU)"}
         files.append(str(ws.write("cortex_m4.json", json.dumps(report, indent=2) + "\n")))
     report["files"] = files
     return report

@@ -318,8 +318,8 @@ def build_and_run(design: GPCDesign | RST, y: np.ndarray, w: np.ndarray, *, y0: 
         A build or run failed.
     """
     miss = missing_tools()
-    host_cc = host_cc or shutil.which("cc") or shutil.which("gcc")
-    if host_cc is None:
+    cc = host_cc or shutil.which("cc") or shutil.which("gcc") or ""
+    if not cc:
         miss.append("cc")
     if miss:
         raise GpcdriveError("--target cortex-m4 needs " + ", ".join(miss) + " on PATH (Debian: "
@@ -329,8 +329,8 @@ def build_and_run(design: GPCDesign | RST, y: np.ndarray, w: np.ndarray, *, y0: 
     if directory is None:
         with tempfile.TemporaryDirectory(prefix="gpcdrive-m4-") as tmp:
             return _build_and_run(code, Path(tmp), y, w, y0, u0, i_max_A, count_steps,
-                                  host_cc, target_flags, keep=False)
-    return _build_and_run(code, Path(directory), y, w, y0, u0, i_max_A, count_steps, host_cc,
+                                  cc, target_flags, keep=False)
+    return _build_and_run(code, Path(directory), y, w, y0, u0, i_max_A, count_steps, cc,
                           target_flags, keep=True)
 
 

@@ -342,7 +342,7 @@ def float32_closed_loop(rst: RST, i_max: float, model: DiscreteModel, y0: float,
     q = lambda a: [F32(x) for x in np.asarray(a, float)]  # noqa: E731
     if form == "increment":
         gT1, St, gTt = F32(dev["gT1"]), q(dev["St"]), q(dev["gTt"])
-        T, G = q(dev["T"][1:]), q(dev["Gamma"])
+        T, G = q(np.asarray(dev["T"], float)[1:]), q(dev["Gamma"])
         vh, ah = [F32(0)] * len(T), [F32(0)] * len(G)
         dyh, dwh = [F32(0)] * (len(St) - 1), [F32(0)] * (len(gTt) - 1)
         yp = wp = F32(y0)

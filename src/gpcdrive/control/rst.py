@@ -220,6 +220,10 @@ class _Runtime:
         w = np.broadcast_to(np.asarray(w, dtype=float), y.shape)
         return np.array([self.step(yi, wi) for yi, wi in zip(y, w, strict=True)])
 
+    def step(self, y: float, w: float) -> float:
+        """compute → limit → update; returns the limited output (A)."""
+        raise NotImplementedError
+
     def _init(self, y0: float, u0: float, lo: float, hi: float) -> None:
         raise NotImplementedError
 
@@ -260,8 +264,8 @@ class RSTController(_Runtime):
         self.rst = rst
         self.y_max = check_y_max(y_max, state_bound(rst, 1.0, 0.0))
         dev = rst.deviation_form()
-        self.coef = k.rst_pack(dev["gT1"], dev["T"], dev["Gamma"], dev["St"], dev["gTt"],
-                               self.y_max)
+        T, G, St, gTt = (np.asarray(dev[n], float) for n in ("T", "Gamma", "St", "gTt"))
+        self.coef = k.rst_pack(float(dev["gT1"]), T, G, St, gTt, self.y_max)
         self._state = np.zeros(k.rst_state_size(self.coef))
         super().__init__(u_max, u_min, y0, u0)
 

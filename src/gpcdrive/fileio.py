@@ -28,6 +28,7 @@ import contextlib
 import errno
 import fcntl
 import json
+import math
 import os
 import shutil
 import signal
@@ -320,3 +321,53 @@ def _kind(mode: int) -> str:
         if test(mode):
             return name
     return "not a file"
+
+
+def format_number(v: float) -> str:
+    """A float for a CSV cell without ``repr`` artefacts: 12 significant digits
+    (``1.2000000000000002`` → ``1.2``), unless that rounding would land on or across an
+    integer the value is not (``0.9999999999999`` stays as is: a pole magnitude must not
+    print as 1). Non-finite: ``inf``, ``-inf``, ``nan``.
+
+    Examples
+    --------
+    >>> format_number(0.1 + 1.1), format_number(1 - 1e-13), format_number(2.0)
+    ('1.2', '0.9999999999999', '2')
+    """
+    v = float(v)
+    if not math.isfinite(v):
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")
+    s = f"{v:.12g}"
+    r = float(s)
+    if r != v and (math.floor(r) != math.floor(v) or r.is_integer()):
+        s = repr(v)
+    return s
+
+
+def csv_cell(v: object) -> object:
+    """A value for ``csv.writer``: floats through :func:`format_number`, ``None`` empty,
+    lists as JSON (their floats formatted likewise), anything else unchanged.
+
+    Examples
+    --------
+    >>> csv_cell(0.30000000000000004), csv_cell(None), csv_cell([0.1 + 0.2, 3])
+    ('0.3', '', '[0.3, 3]')
+    """
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return v
+    if isinstance(v, float) or (hasattr(v, "dtype") and getattr(v, "ndim", 1) == 0
+                                and getattr(v.dtype, "kind", "") == "f"):
+        return format_number(float(v))  # type: ignore[arg-type]
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_json_cell(x) for x in v) + "]"
+    return v
+
+
+def _json_cell(x: object) -> str:
+    if isinstance(x, float):
+        return format_number(x) if math.isfinite(x) else "null"
+    if isinstance(x, list | tuple):
+        return "[" + ", ".join(_json_cell(y) for y in x) + "]"
+    return json.dumps(x)

@@ -44,6 +44,7 @@ from gpcdrive.cli.execopts import (
 from gpcdrive.config import Config
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.errors import ConfigError
+from gpcdrive.fileio import csv_cell
 from gpcdrive.report import analysis_plots as ap
 from gpcdrive.studies.robustness import (
     analysis_study,
@@ -80,7 +81,7 @@ def _csv(header: list[str], rows: list[list[Any]]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header)
-    w.writerows(rows)
+    w.writerows([csv_cell(x) for x in row] for row in rows)  # no repr artefacts
     return buf.getvalue()
 
 

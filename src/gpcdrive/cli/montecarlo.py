@@ -34,6 +34,7 @@ from gpcdrive.cli.execopts import check_workers, executor_options, open_executor
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec import ChunkStore, run_study
 from gpcdrive.exec.chunked import atomic_write_lines
+from gpcdrive.fileio import csv_cell
 from gpcdrive.studies.montecarlo import (
     METRICS,
     PARAMS,
@@ -52,8 +53,8 @@ def _csv_lines(rows: Iterable[dict[str, Any]]) -> Iterator[str]:
     for r in rows:
         buf.seek(0)
         buf.truncate()
-        w.writerow(["" if r.get(c) is None else
-                    (";".join(r[c]) if c == "violations" else r[c]) for c in CSV_COLUMNS])
+        w.writerow([";".join(r[c]) if c == "violations" and r.get(c) is not None
+                    else csv_cell(r.get(c)) for c in CSV_COLUMNS])  # no repr artefacts
         yield buf.getvalue()
 
 

@@ -29,6 +29,7 @@ from gpcdrive.config import SCHEMA, load_file
 from gpcdrive.cost import check_simulation, check_sweep
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec.chunked import atomic_write_lines
+from gpcdrive.fileio import csv_cell
 from gpcdrive.jsonio import dumps
 from gpcdrive.studies.batch import SUMMARY_KEYS, check_grid, run_sweep, sweep_study
 
@@ -153,8 +154,7 @@ def rows_csv(rows: Iterable[dict[str, Any]], keys: list[str]) -> Iterator[str]:
     for r in rows:
         buf.seek(0)
         buf.truncate()
-        w.writerow(["" if r.get(c) is None else
-                    (json.dumps(r[c]) if isinstance(r[c], list) else r[c]) for c in cols])
+        w.writerow([csv_cell(r.get(c)) for c in cols])  # lists as JSON, no repr artefacts
         yield buf.getvalue()
 
 

@@ -33,6 +33,7 @@ from gpcdrive.cli.execopts import scheduler_address
 from gpcdrive.cost import check_tune
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec import make_executor
+from gpcdrive.fileio import csv_cell
 from gpcdrive.report import tune_report as tr
 from gpcdrive.studies.autotune import comparison, tune_study, tuned_config
 from gpcdrive.tune.evaluate import TuneProblem
@@ -45,7 +46,7 @@ def _candidates_csv(pareto_search: list[dict[str, Any]]) -> str:
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=[*PARAMETERS, *PARETO_KEYS], extrasaction="ignore")
     w.writeheader()
-    w.writerows(pareto_search)
+    w.writerows({k: csv_cell(v) for k, v in r.items()} for r in pareto_search)
     return buf.getvalue()
 
 

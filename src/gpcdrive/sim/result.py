@@ -20,7 +20,12 @@ from gpcdrive.fileio import atomic_write
 
 CORE_SIGNALS = ("t", "w_ref", "w_drive", "w_load", "w_meas", "M_shaft", "i_sq_ref", "twist")
 UNITS = {"t": "s", "w_ref": "rad/s", "w_drive": "rad/s", "w_load": "rad/s", "w_meas": "rad/s",
-         "M_shaft": "Nm", "i_sq_ref": "A", "twist": "rad", "i_sq": "A", "M_load": "Nm"}
+         "M_shaft": "Nm", "i_sq_ref": "A", "twist": "rad", "i_sq": "A", "M_load": "Nm",
+         # the FOC drive's extra signals (sim.foc_kernel.OUT_NAMES)
+         "M_motor": "Nm", "i_sd_ref": "A", "i_sq_limit": "A", "i_sd": "A", "i_sd_est": "A",
+         "i_sq_est": "A", "i_s_peak": "A", "psi_R": "Vs", "psi_R_est": "Vs", "theta": "rad",
+         "theta_est": "rad", "u_sd": "V", "u_sq": "V", "u_saturated": "0/1"}
+"""Unit of every signal a simulation records (the CSV header is ``name [unit]``)."""
 
 
 @dataclass(eq=False)

@@ -34,6 +34,7 @@ from gpcdrive.config import Config
 from gpcdrive.control.rst import RSTController, TimeDomainGPC
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.errors import ParameterError
+from gpcdrive.fileio import csv_cell
 from gpcdrive.sim.result import SimulationResult
 
 SWEEP_KEYS: dict[str, str] = {
@@ -80,7 +81,7 @@ class TuningTable:
         w = csv.writer(buf, lineterminator="\n")
         w.writerow([self.param, *self.columns])
         for v, r in zip(self.values, self.rows, strict=True):
-            w.writerow([v, *("" if r[c] is None else r[c] for c in self.columns)])
+            w.writerow([csv_cell(v), *(csv_cell(r[c]) for c in self.columns)])
         return buf.getvalue()
 
     def to_markdown(self) -> str:

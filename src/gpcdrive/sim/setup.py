@@ -10,6 +10,7 @@ first acceleration transmits at once and a deceleration opens the gap, as in Fig
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 from typing import Union
 
@@ -42,6 +43,13 @@ def as_mechanics(plant: TwoMassParams | NonlinearTwoMass) -> NonlinearTwoMass:
     raise ParameterError("plant", plant, "a TwoMassParams, NonlinearTwoMass or FOCDrive")
 
 
+RST_COEF_CACHE_SIZE = 256
+"""Packed RST coefficients remembered per process (per RST object): a batch that runs one
+design on many scenarios packs its deviation form once."""
+_rst_coef_cache: dict[int, tuple[RST, np.ndarray]] = {}
+_rst_coef_lock = threading.Lock()
+
+
 def controller_parts(controller: Controller) -> tuple[int, np.ndarray, np.ndarray, float]:
     """``(kind, coef, state, Ts)`` of a speed controller for the kernels: a GPC design or an
     RST in its deviation form (RST kernel), or a PI controller (PI kernel; its gains and
@@ -58,8 +66,16 @@ def controller_parts(controller: Controller) -> tuple[int, np.ndarray, np.ndarra
     if isinstance(controller, GPCDesign):
         controller = controller.rst
     if isinstance(controller, RST):
-        dev = controller.deviation_form()
-        coef = ck.rst_pack(dev["gT1"], dev["T"], dev["Gamma"], dev["St"], dev["gTt"])
+        hit = _rst_coef_cache.get(id(controller))
+        if hit is not None and hit[0] is controller:  # same object, not a recycled id
+            coef = hit[1].copy()
+        else:
+            dev = controller.deviation_form()
+            coef = ck.rst_pack(dev["gT1"], dev["T"], dev["Gamma"], dev["St"], dev["gTt"])
+            with _rst_coef_lock:
+                _rst_coef_cache[id(controller)] = (controller, coef.copy())
+                while len(_rst_coef_cache) > RST_COEF_CACHE_SIZE:
+                    _rst_coef_cache.pop(next(iter(_rst_coef_cache)))
         return sk.CTL_GPC, coef, np.zeros(ck.rst_state_size(coef)), controller.Ts
     if isinstance(controller, PIController):
         return sk.CTL_PI, controller.coef, np.zeros_like(controller.state), controller.Ts

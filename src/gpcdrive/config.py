@@ -212,9 +212,10 @@ SCHEMA: dict[str, dict[str, Field]] = {
                              "samples"),
         "prefilter_hz_min": pos(2.0, "GPC reference prefilter: smallest searched corner",
                                 "Hz"),
-        "prefilter_hz_max": nonneg(100.0, "GPC reference prefilter: largest searched corner "
-                                   "(a quarter of the coordinate is 'none'; 0: not "
-                                   "searched)", "Hz"),
+        "prefilter_hz_max": nonneg(0.0, "GPC reference prefilter: largest searched corner "
+                                   "(a quarter of the coordinate is 'none'; 0: not searched "
+                                   "- the default: it costs 15x per simulation and did not "
+                                   "help on kiel2010, docs/tuning.md)", "Hz"),
         "pi_samples": _int(1024, "Sobol points of the PI search (gains and filters)", 1,
                            10_000_000),
         "pi_refine_budget": _int(150, "candidates of the PI refinement", 0, 1_000_000),

@@ -67,6 +67,16 @@ def verdict_text(s: Mapping[str, Any]) -> str:
             f"{s['pi_baseline']['S_peak_db']:.3g} dB — the GPC "
             + ("dominates both PIs on all five" if sf["dominates"]
                else "does not dominate both PIs either"))
+        w = s.get("standard_forms_winner")
+        if w is not None and not sf["dominates"]:
+            parts.append(
+                "on those standard forms another verified GPC does dominate both (settling "
+                f"{w['settling_time_s'] * 1e3:.4g} ms, damping {w['min_damping_over_set']:.3g}, "
+                f"shaft torque {w['peak_shaft_torque_Nm']:.4g} Nm, |CS| {w['CS_peak_db']:.3g} "
+                f"dB, |S| {w['S_peak_db']:.3g} dB; its paper-form S_yn is "
+                f"{w['S_yn_peak_db']:.3g} dB)")
+        elif w is None:
+            parts.append("no verified GPC dominates both PIs on the standard forms either")
     return ". ".join(parts) + "."
 
 

@@ -10,10 +10,12 @@
    re-verified on the dense grid; ``pi_tuned`` is the knee of the verified front.
 2. **GPC search** — :func:`~gpcdrive.tune.search.search` (coarse Sobol + refinement on the
    configured objective) over the GPC structures of the search space.
-3. **Duel refinement** — the GPC refinement again, now against the spec tightened to the
+3. **Duel refinements** — the GPC refinement again, now against the spec tightened to the
    figures of ``pi_tuned`` and ``pi_baseline`` (each bound just beyond the better PI's
    value), from the GPC candidates nearest to meeting it: a directed search for a GPC that
-   dominates both.
+   dominates both; once with the paper's S_un, S_yn (the duel's figures) and once with the
+   standard forms |CS|, |S| in their place (``standard_forms_winner``: for a GPC, whose T is
+   not 1, the two pairs differ; for the PI they are equal).
 4. **GPC front and choice** — the GPC's Pareto front over the five figures; the best
    candidates, the duel's best, spread front members and the knee are re-verified; the
    chosen GPC is, among the verified designs meeting the spec, the best by the objective of
@@ -65,29 +67,65 @@ damping: absolute; torque: relative; peaks: dB): the search grid is coarser than
 verification's, so a bare tie would not survive it."""
 
 
-def duel_spec(problem: TuneProblem, rivals: Sequence[dict[str, Any]]):  # -> TuneSpec
+def duel_spec(problem: TuneProblem, rivals: Sequence[dict[str, Any]],
+              standard: bool = False):  # -> TuneSpec
     """``problem.spec`` tightened so that meeting it means beating every rival on all five
-    figures (by :data:`DUEL_MARGIN`)."""
+    figures (by :data:`DUEL_MARGIN`); with ``standard`` the noise figures are the standard
+    forms |CS| and |S| (:data:`~gpcdrive.tune.pareto.STANDARD_KEYS`) instead of the paper's
+    S_un and S_yn (whose spec bounds then stay as configured)."""
     sp = problem.spec
     Ts = problem.Ts
+    keys = pa.STANDARD_KEYS if standard else pa.DUEL_KEYS
 
     def tight(cur: float | None, v: float) -> float:
         return v if cur is None else min(cur, v)
 
-    best = {k: min(pa.duel_vector(r)[i] for r in rivals) for i, k in enumerate(pa.DUEL_KEYS)}
-    return sp.replace(
+    best = {k: min(pa.duel_vector(r, keys)[i] for r in rivals) for i, k in enumerate(keys)}
+    common = dict(
         settling_time_s_max=tight(sp.settling_time_s_max,
                                   best["settling_time_s"] - DUEL_MARGIN["settling_time_s"] * Ts),
         zeta_min=max(sp.zeta_min, -best["min_damping_over_set"]
                      + DUEL_MARGIN["min_damping_over_set"]),
         peak_shaft_torque_Nm_max=tight(sp.peak_shaft_torque_Nm_max,
                                        best["peak_shaft_torque_Nm"]
-                                       * (1.0 - DUEL_MARGIN["peak_shaft_torque_Nm"])),
+                                       * (1.0 - DUEL_MARGIN["peak_shaft_torque_Nm"])))
+    if standard:
+        return sp.replace(
+            **common,
+            CS_peak_db_max=tight(sp.CS_peak_db_max,
+                                 best["CS_peak_db"] - DUEL_MARGIN["S_un_peak_db"]),
+            S_peak_db_max=tight(sp.S_peak_db_max,
+                                best["S_peak_db"] - DUEL_MARGIN["S_yn_peak_db"]))
+    return sp.replace(
+        **common,
         S_un_peak_db_max=tight(sp.S_un_peak_db_max,
                                best["S_un_peak_db"] - DUEL_MARGIN["S_un_peak_db"]),
         S_yn_peak_db_max=tight(sp.S_yn_peak_db_max,
                                best["S_yn_peak_db"] - DUEL_MARGIN["S_yn_peak_db"]),
     )
+
+
+def _duel_refine(problem: TuneProblem, dspec: Any, results: Sequence[dict[str, Any]],
+                 n_starts: int, budget: int, executor: Executor | None, progress: bool
+                 ) -> list[dict[str, Any]]:
+    """The GPC refinement against ``dspec`` from the ``results`` nearest to meeting it (one
+    start per (N_u, T order)); returns every evaluation (judged by ``dspec``)."""
+    if budget <= 0:
+        return []
+    sims = [r for r in results if r["stage"] == "simulation"]
+    pool = sims or [r for r in results if r["reasons"] != ["invalid_settings"]]
+    near = sorted(pool, key=lambda r: violation(r, dspec))
+    starts, keys = [], set()
+    for r in near:
+        k = (r["candidate"]["Nu"], r["candidate"]["T_order"])
+        if k not in keys:
+            keys.add(k)
+            starts.append(r["candidate"])
+        if len(starts) >= n_starts:
+            break
+    ev = Evaluator(dataclasses.replace(problem, spec=dspec), executor, progress=progress)
+    refine(ev, starts, budget)
+    return ev.results
 
 
 def _rejudge(r: dict[str, Any], problem: TuneProblem) -> dict[str, Any] | None:
@@ -230,37 +268,30 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
         rec = search(problem, n_samples=n_samples, refine_budget=refine_budget,
                      n_starts=n_starts, seed=seed, executor=executor, progress=progress,
                      extra=[PAPER_OPERATING_POINT], log=log)
-        # ---- 3. duel refinement -----------------------------------------------------------
+        # ---- 3. duel refinements (paper forms, then standard forms) ------------------------
         dspec = duel_spec(problem, [v_pi, v_base])
-        dprob = dataclasses.replace(problem, spec=dspec)
-        duel_results: list[dict[str, Any]] = []
-        if duel_budget > 0:
-            sims = [r for r in rec["results"] if r["stage"] == "simulation"]
-            pool = sims or [r for r in rec["results"] if r["reasons"] != ["invalid_settings"]]
-            near = sorted(pool, key=lambda r: violation(r, dspec))
-            dstarts, keys = [], set()
-            for r in near:
-                k = (r["candidate"]["Nu"], r["candidate"]["T_order"])
-                if k not in keys:
-                    keys.add(k)
-                    dstarts.append(r["candidate"])
-                if len(dstarts) >= n_starts:
-                    break
-            ev_d = Evaluator(dprob, executor, progress=progress)
-            refine(ev_d, dstarts, duel_budget)
-            duel_results = ev_d.results
+        duel_results = _duel_refine(problem, dspec, rec["results"], n_starts, duel_budget,
+                                    executor, progress)
+        sspec = duel_spec(problem, [v_pi, v_base], standard=True)
+        std_results = _duel_refine(problem, sspec, rec["results"], n_starts, duel_budget,
+                                   executor, progress)
         duel_feasible = [r for r in duel_results if r["feasible"]]
-        rejudged = [x for x in (_rejudge(r, problem) for r in duel_results) if x is not None]
+        std_feasible = [r for r in std_results if r["feasible"]]
+        rejudged = [x for x in (_rejudge(r, problem) for r in duel_results + std_results)
+                    if x is not None]
         gpc_results = rec["results"] + rejudged
         gpc_front = pa.front(gpc_results)
         if log:
-            log(f"duel: {len(duel_results)} candidates, {len(duel_feasible)} beat both PIs on "
-                f"the search grid; GPC front {len(gpc_front)}")
+            log(f"duel: {len(duel_results)} + {len(std_results)} candidates, "
+                f"{len(duel_feasible)} beat both PIs on the search grid ({len(std_feasible)} "
+                f"with the standard forms); GPC front {len(gpc_front)}")
         # ---- 4. verify and choose -----------------------------------------------------------
         by_obj = sorted([r for r in gpc_results if r["feasible"]], key=score)
         duel_best = sorted(duel_feasible, key=score)
         g_items = _distinct([*[r["candidate"] for r in by_obj[:n_verify]],
                              *[r["candidate"] for r in duel_best[:n_verify]],
+                             *[r["candidate"] for r in sorted(std_feasible,
+                                                              key=score)[:n_verify]],
                              *[r["candidate"] for r in pa.spread(gpc_front, max_pareto)],
                              (pa.knee(gpc_front) or {}).get("candidate")])
         g_checked = _map(verify, [*g_items, PAPER_OPERATING_POINT], problem, verify_points,
@@ -269,6 +300,9 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
         passing = [v for v in g_checked if v["meets_spec"]]
         winners = [v for v in passing
                    if pa.dominates_all(v, v_pi) and pa.dominates_all(v, v_base)]
+        winners_std = [v for v in passing
+                       if pa.dominates_all(v, v_pi, pa.STANDARD_KEYS)
+                       and pa.dominates_all(v, v_base, pa.STANDARD_KEYS)]
         gpc_front_v = _verified_front(g_checked)
         if winners:
             chosen = min(winners, key=lambda v: objective(v, problem.objective))
@@ -318,6 +352,8 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
         "dominates_pi": bool(duel["dominates"]),
         "duel": duel,
         "duel_standard_forms": duel_std,
+        "standard_forms_winner": None if not winners_std else summary(
+            min(winners_std, key=lambda v: objective(v, problem.objective)), problem),
         "fronts_cross_check": cross,
         "choice": how,
         "pi_tuned": summary(v_pi, problem),
@@ -338,16 +374,20 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
                           for r in rec["pareto"]],
         "rejected_regions": rec["rejected_regions"],
         "rejection_counts": {k: counts[k] for k in REASONS if counts.get(k)},
-        "candidates_evaluated": rec["n_evaluated"] + len(duel_results),
+        "candidates_evaluated": rec["n_evaluated"] + len(duel_results) + len(std_results),
         "candidates_coarse": rec["n_coarse"],
         "candidates_feasible": sum(1 for r in gpc_results if r["feasible"]),
         "pi_candidates_evaluated": len(pi_results),
         "pi_candidates_feasible": sum(1 for r in pi_results if r["feasible"]),
-        "duel_candidates_evaluated": len(duel_results),
+        "duel_candidates_evaluated": len(duel_results) + len(std_results),
         "duel_candidates_beating_both": len(duel_feasible),
+        "duel_standard_candidates_beating_both": len(std_feasible),
         "duel_spec": {k: getattr(dspec, k) for k in (
             "settling_time_s_max", "zeta_min", "peak_shaft_torque_Nm_max", "S_un_peak_db_max",
             "S_yn_peak_db_max")},
+        "duel_spec_standard": {k: getattr(sspec, k) for k in (
+            "settling_time_s_max", "zeta_min", "peak_shaft_torque_Nm_max", "CS_peak_db_max",
+            "S_peak_db_max")},
         "search_time_s": rec["wall_time_s"],
         "pi_search_time_s": t_pi,
         "coarse_time_s": rec["coarse_time_s"],

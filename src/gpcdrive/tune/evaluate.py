@@ -194,20 +194,30 @@ class TuneProblem:
 def prefiltered_steps(steps: list[list[float]], w0: float, t_end: float, Ts: float,
                       f_hz: float) -> list[list[float]]:
     """A step profile through the first-order prefilter of corner ``f_hz`` (Hz), as one
-    ``[t_k, w_f(k)]`` entry per sampling instant from the first step to ``t_end``; the
-    raw profile is sampled like the simulation does (first instant at or after each t)."""
+    ``[t_k, w_f(k)]`` entry per sampling instant from the first step until it is within
+    :data:`PREFILTER_TOL` of the step's target; the raw profile is sampled like the
+    simulation does (first instant at or after each t)."""
     lp = first_order_lowpass(f_hz, Ts)
     b0, a1 = lp[0], lp[3]
     k_idx = [math.ceil(t / Ts - 1e-9) for t, _ in steps]
     n = int(math.floor(t_end / Ts + 1e-9)) + 1
     out, wf, j, w = [], float(w0), 0, float(w0)
+    tol = PREFILTER_TOL * max(abs(float(v) - float(w0)) for _, v in steps)
     for k in range(k_idx[0], n):
         while j < len(steps) and k >= k_idx[j]:
             w = float(steps[j][1])
             j += 1
-        wf = b0 * w - a1 * wf
-        out.append([k * Ts, wf])
+        settled = abs(wf - w) <= tol
+        wf = w if settled else b0 * w - a1 * wf
+        if not (settled and out and out[-1][1] == w):
+            out.append([k * Ts, wf])
     return out
+
+
+PREFILTER_TOL = 1e-7
+"""The prefiltered profile jumps to its target once within this fraction of the step (and
+adds no more entries until the next step): the long per-sample profile is validated by the
+configuration, which dominated the run time."""
 
 
 def design_candidate(cand: dict[str, float | int], problem: TuneProblem) -> GPCDesign:
@@ -371,7 +381,9 @@ def violation(fig: dict[str, Any], spec: TuneSpec) -> float:
         za = fig.get("min_damping_all_modes_over_set", -math.inf)
         v += max(0.0, (spec.zeta_min_all_modes - za) / spec.zeta_min_all_modes)
     for key, bound in (("S_un_peak_db", spec.S_un_peak_db_max),
-                       ("S_yn_peak_db", spec.S_yn_peak_db_max)):
+                       ("S_yn_peak_db", spec.S_yn_peak_db_max),
+                       ("CS_peak_db", spec.CS_peak_db_max),
+                       ("S_peak_db", spec.S_peak_db_max)):
         if bound is not None and key in fig:
             v += max(0.0, (fig[key] - bound) / 6.0)
     for key, bound in (("overshoot_pct", spec.overshoot_pct_max),

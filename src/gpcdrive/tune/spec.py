@@ -151,6 +151,8 @@ REASONS: tuple[str, ...] = (
     "damping_all_modes",
     "noise_S_un",
     "noise_S_yn",
+    "noise_CS",
+    "noise_S",
     "sim_unstable",
     "overshoot",
     "settling_time",
@@ -197,6 +199,10 @@ class TuneSpec:
     peak_current_A_max : float or None
         Peak |i_sq*| over the run (A). The runtime clips to ``control.i_max``; set this below
         it to demand head-room.
+    CS_peak_db_max, S_peak_db_max : float or None
+        Bounds of the peaks of the standard (not T-weighted) control sensitivity C/(1 + GC)
+        and sensitivity 1/(1 + GC) (dB; default: none). Used by the duel's second
+        refinement (:mod:`gpcdrive.tune.duel`).
     """
 
     max_pole_magnitude: float = 0.999
@@ -208,6 +214,8 @@ class TuneSpec:
     settling_time_s_max: float | None = 0.25
     peak_shaft_torque_Nm_max: float | None = None
     peak_current_A_max: float | None = None
+    CS_peak_db_max: float | None = None
+    S_peak_db_max: float | None = None
 
     def __post_init__(self) -> None:
         m = check_positive("tune.max_pole_magnitude", self.max_pole_magnitude)
@@ -222,7 +230,8 @@ class TuneSpec:
         if za >= 1.0:
             raise ParameterError("tune.zeta_min_all_modes", za, "a number in [0, 1)")
         object.__setattr__(self, "zeta_min_all_modes", za)
-        for name in ("S_un_peak_db_max", "S_yn_peak_db_max"):
+        for name in ("S_un_peak_db_max", "S_yn_peak_db_max", "CS_peak_db_max",
+                     "S_peak_db_max"):
             v = getattr(self, name)
             if v is not None and not math.isfinite(float(v)):
                 raise ParameterError(f"tune.{name}", v, "a finite number (dB)")
@@ -253,6 +262,10 @@ class TuneSpec:
             out.append("noise_S_un")
         if self.S_yn_peak_db_max is not None and not fig["S_yn_peak_db"] <= self.S_yn_peak_db_max:
             out.append("noise_S_yn")
+        if self.CS_peak_db_max is not None and not fig["CS_peak_db"] <= self.CS_peak_db_max:
+            out.append("noise_CS")
+        if self.S_peak_db_max is not None and not fig["S_peak_db"] <= self.S_peak_db_max:
+            out.append("noise_S")
         return out
 
     def simulation_violations(self, fig: dict[str, float]) -> list[str]:

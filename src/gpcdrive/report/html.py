@@ -32,6 +32,7 @@ LABELS = {
     "min_damping_over_set": "least resonant-pair damping ζ over the set",
     "min_damping_all_modes_over_set": "least damping ζ of any oscillatory pair over the set",
     "S_un_peak_db": "worst S_un peak [dB (A per rad/s)]",
+    "S_yn_peak_db": "worst S_yn peak [dB]",
     "verified": "re-verified",
     "worst_overshoot_pct": "worst overshoot [%]",
     "worst_settling_time_s": "worst 2 % settling time",

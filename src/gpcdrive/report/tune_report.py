@@ -305,7 +305,7 @@ _PAIRS = (("settling_time_s", "min_damping_over_set"), ("settling_time_s", "peak
 def plot_fronts(s: Mapping[str, Any]) -> Figure:
     """The GPC's and the PI's Pareto fronts over the five figures side by side (four
     projections), with the chosen GPC, the tuned PI and the PI baseline (verified figures)."""
-    fig = Figure(figsize=(10.0, 7.5))
+    fig = Figure(figsize=(10.0, 8.2), layout="constrained")
     axes = fig.subplots(2, 2).ravel()
     fr = s["fronts"]
     marks = {"tuned": s, "pi_tuned": s["pi_tuned"], "pi_baseline": s["pi_baseline"]}
@@ -327,7 +327,9 @@ def plot_fronts(s: Mapping[str, Any]) -> Figure:
             n, u, _ = FIGURE_WORDS[k]
             ax_set(f"worst {n}" + (f" ({u})" if u else ""))
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
+    # one legend below the panels, never over a point
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncol=3,
+               fontsize=8, frameon=False)
     fig.suptitle("Pareto fronts over (settling, resonant damping, shaft torque, S_un, S_yn); "
                  "damping: larger is better", fontsize=10)
     return fig
@@ -340,7 +342,7 @@ def plot_duel(runs: Mapping[str, Mapping[str, Any]], s: Mapping[str, Any],
     tuned PI (``runs`` of :func:`gpcdrive.tune.duel.comparison_runs`), and with ``sens``
     (:func:`gpcdrive.tune.duel.duel_sensitivities`) their S_un, S_yn and |S|."""
     i = worst_case_index(runs, names)
-    fig = Figure(figsize=(11.0, 7.5))
+    fig = Figure(figsize=(11.0, 8.0), layout="constrained")
     ax = fig.subplots(2, 3)
     case = runs[names[0]]["sim_cases"][i]["case"]
     for n in names:
@@ -358,7 +360,8 @@ def plot_duel(runs: Mapping[str, Mapping[str, Any]], s: Mapping[str, Any],
     for a in ax[0]:
         a.set_xlabel("t (s)")
         a.grid(alpha=0.3)
-    ax[0, 0].legend(fontsize=7)
+    fig.legend(*ax[0, 0].get_legend_handles_labels(), loc="outside lower center", ncol=3,
+               fontsize=8, frameon=False)  # below the panels, never over a trace
     if sens:
         for j, (key, title) in enumerate((("S_un_db", "S_un (dB, A per rad/s)"),
                                           ("S_yn_db", "S_yn = T·S (dB)"),
@@ -370,7 +373,6 @@ def plot_duel(runs: Mapping[str, Mapping[str, Any]], s: Mapping[str, Any],
             ax[1, j].set_title(f"{title}, {sens['gpc']['case']}", fontsize=9)
             ax[1, j].set_xlabel("f (Hz)")
             ax[1, j].grid(alpha=0.3, which="both")
-        ax[1, 0].legend(fontsize=7)
     else:
         for a in ax[1]:
             a.set_visible(False)

@@ -58,7 +58,7 @@ glitch_value = st.one_of(st.sampled_from(HUGE), st.floats(-550.0, 550.0, allow_n
 glitch = st.tuples(st.integers(G_FIRST, G_LAST - 1), st.sampled_from(["y", "w"]), glitch_value)
 
 
-@settings(max_examples=15, deadline=None, derandomize=True,
+@settings(max_examples=15, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(gl=st.lists(glitch, min_size=1, max_size=5))
 def test_c_glitch_sequences_match_python_and_recover(setup, gl):

@@ -211,7 +211,7 @@ glitch = st.tuples(st.integers(20, G_LAST - 1), st.sampled_from(["y", "w", "u"])
 
 
 @pytest.mark.parametrize("cls", [g.RSTController, g.TimeDomainGPC])
-@settings(max_examples=25, deadline=None, derandomize=True,
+@settings(max_examples=25, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(gl=st.lists(glitch, min_size=1, max_size=6))
 def test_recovery_after_random_glitches(glitch_design, cls, gl):

@@ -8,6 +8,7 @@ import pytest
 from click.testing import CliRunner
 
 from gpcdrive.cli.main import cli
+from gpcdrive.errors import ParameterError
 from gpcdrive.report import reproduce as rp
 
 EXPECTED_PNGS = {
@@ -28,7 +29,11 @@ def reproduced(tmp_path_factory):
 def test_all_outputs_written(reproduced):
     names = {p.name for p in reproduced.iterdir()}
     assert EXPECTED_PNGS | {"report.html", "summary.json"} <= names
-    assert not [n for n in names if n.startswith(".gpcdrive")]  # temporary dir cleaned up
+    assert not [n for n in names if n.startswith(".")]  # no hidden staging/temp folder left
+    mask = os.umask(0)
+    os.umask(mask)
+    for p in reproduced.iterdir():  # files follow the umask (not mkstemp's 0600)
+        assert stat.S_IMODE(p.stat().st_mode) == 0o666 & ~mask, p
     for png in EXPECTED_PNGS:
         assert (reproduced / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -61,12 +66,27 @@ def test_summary_numbers_are_consistent(reproduced):
 
 def test_failed_run_leaves_no_partial_report(tmp_path, monkeypatch):
     def boom(c):
-        raise ValueError("sim.t_end = -1 is invalid: allowed a number > 0 (s)")
+        raise ParameterError("sim.t_end", -1, "a number > 0 (s)")
 
     monkeypatch.setattr(rp, "STAGES", [*rp.STAGES[:2], ("boom", boom)])
     out = tmp_path / "rep"
     r = CliRunner().invoke(cli, ["reproduce", "--out", str(out), "--quiet"])
     assert r.exit_code == 2 and r.stderr.startswith("error: ")
+    assert not any(out.iterdir())
+
+
+def test_a_bug_is_an_internal_error_not_bad_input(tmp_path, monkeypatch):
+    # a plain ValueError from the numerics is a bug: exit 1 with the report hint, no traceback
+    def bug(c):
+        raise ValueError("operands could not be broadcast together")
+
+    monkeypatch.setattr(rp, "STAGES", [*rp.STAGES[:1], ("bug", bug)])
+    out = tmp_path / "rep"
+    r = CliRunner().invoke(cli, ["reproduce", "--out", str(out), "--quiet"])
+    assert r.exit_code == 1 and r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("internal error: ValueError: operands")
+    assert "please report it" in lines[0] and "Traceback" not in r.stderr
     assert not any(out.iterdir())
 
 

@@ -11,6 +11,7 @@ nav:
   - Core (plant, GPC, RST, runtime): design.md
   - Simulation: simulation.md
   - Analysis: analysis.md
+  - Verdicts and reports: verdicts.md
   - Induction-machine drive: foc.md
   - C code: codegen.md
   - Tuning: tuning.md

@@ -440,10 +440,10 @@ def parse_override(text: str) -> tuple[str, str, Any]:
     parts = lhs.strip().split(".")
     if len(parts) != 2 or not all(parts):
         raise ConfigError(f"--set {text!r} is invalid: allowed the form section.key=value")
-    rhs = rhs.strip()
     if any(ch in rhs for ch in "\n\r\x00"):
         raise ConfigError(f"--set {lhs.strip()}: the value contains a line break or NUL: "
                           "allowed one line (a TOML value or a bare string)")
+    rhs = rhs.strip()
     try:
         value = tomllib.loads(f"v = {rhs}")["v"]
     except tomllib.TOMLDecodeError:

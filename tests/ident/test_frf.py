@@ -79,3 +79,15 @@ def test_welch_path_on_a_non_periodic_excitation():
     sel = (est.f_hz > 5) & (est.f_hz < 300)
     # Hann-window leakage bias only: small, not exact
     assert np.median(np.abs(est.G[sel] / h[sel] - 1)) < 0.02
+
+
+def test_zoh_frf_critically_damped_falls_back_to_the_matrix_exponential():
+    # a double root of J_drive J_load s^2 + d_T J s + c_T J (d_T = 2 sqrt(Jd Jl c_T / J)):
+    # partial fractions break down, the fallback must still equal freqz
+    Jd, Jl, c = 0.05, 0.08, 3000.0
+    p = TwoMassParams(Jd, Jl, c, 2 * np.sqrt(Jd * Jl * c / (Jd + Jl)), 1.71)
+    Ts = 1 / 3000
+    f = np.linspace(0.5, 1400.0, 500)
+    m = discretize(p, Ts, 1)
+    _, h = freqz(m.num, m.A, worN=f, fs=1 / Ts)
+    assert np.max(np.abs(zoh_frf(p, f, Ts, Ts) / h - 1)) < 1e-6

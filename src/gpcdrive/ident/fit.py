@@ -42,6 +42,7 @@ from gpcdrive.ident.frf import FRFEstimate, detect_period, estimate_frf, welch_n
 from gpcdrive.ident.model import (
     D_T_FLOOR,
     PARAM_NAMES,
+    frf_of,
     plant_of,
     simulate_output,
     theta_of,
@@ -240,6 +241,10 @@ def initial_guesses(frf: FRFEstimate, mask: np.ndarray, k_T: float, delay0: floa
     return out
 
 
+SCREEN_NFEV = 15
+"""Model evaluations each starting point gets before the starts are ranked."""
+SCREEN_KEEP = 2
+"""Best screened starts refined to convergence."""
 LAG0 = 0.3
 """Starting current-loop lag (samples) when it is estimated."""
 _LO = np.array([-30.0, -30.0, -30.0, math.log(D_T_FLOOR), 0.0, 0.0])
@@ -249,8 +254,8 @@ _HI = np.array([30.0, 30.0, 30.0, 30.0, 50.0, 50.0])
 def _residuals(x, free, theta0, f, G, sw, k_T, Ts):
     th = theta0.copy()
     th[free] = x
-    p, q, lag = plant_of(th, k_T)
-    e = np.log(zoh_frf(p, f, Ts, q * Ts, lag * Ts) / G)
+    Jd, Jl, c, d = np.exp(th[:4])
+    e = np.log(frf_of(Jd, Jl, c, d, k_T, f, Ts, th[4] * Ts, th[5] * Ts) / G)
     return np.concatenate([sw * e.real, sw * e.imag])
 
 
@@ -304,15 +309,25 @@ def fit_frf(frf: FRFEstimate, mask: np.ndarray, k_T: float, Ts: float,
     d0 = delay0 if delay_samples is None else delay_samples
     starts = initial_guesses(frf, mask, k_T, d0, Ts, prior)
     free = np.array([True, True, True, True, delay_samples is None, lag_samples is None])
-    best = None
+    lo, hi = _LO[free], _HI[free]
+    # every start a few iterations, then the best SCREEN_KEEP of them to convergence
+    screened = []
     for th0 in starts:
         if delay_samples is not None:
             th0[4] = delay_samples
         th0[5] = LAG0 if lag_samples is None else lag_samples
-        lo, hi = _LO[free], _HI[free]
         x0 = np.clip(th0[free], lo + 1e-9, hi - 1e-9)
         res = least_squares(_residuals, x0, bounds=(lo, hi), x_scale="jac",
+                            args=(free, th0, f, G, sw, k_T, Ts), method="trf",
+                            max_nfev=SCREEN_NFEV)
+        screened.append((res.cost, res, th0))
+    screened.sort(key=lambda t: t[0])
+    best = None
+    nfev = sum(r.nfev for _, r, _ in screened)
+    for _, r0, th0 in screened[:SCREEN_KEEP]:
+        res = least_squares(_residuals, r0.x, bounds=(lo, hi), x_scale="jac",
                             args=(free, th0, f, G, sw, k_T, Ts), method="trf", max_nfev=400)
+        nfev += res.nfev
         if best is None or res.cost < best[0].cost:
             best = (res, th0)
     if best is None:  # pragma: no cover - initial_guesses always returns starts
@@ -326,7 +341,7 @@ def fit_frf(frf: FRFEstimate, mask: np.ndarray, k_T: float, Ts: float,
     cov = np.zeros((6, 6))
     cov[np.ix_(free, free)] = cov_x
     return theta, cov, {"cost": float(res.cost), "reduced_chi2": float(chi2),
-                        "n_points": int(f.size), "nfev": int(res.nfev),
+                        "n_points": int(f.size), "nfev": int(nfev),
                         "starts": len(starts)}
 
 

@@ -62,9 +62,37 @@ def zoh_frf(plant: TwoMassParams, f_hz: np.ndarray, Ts: float, delay_s: float = 
     >>> round(float(abs(H[0]) * p.J_total * 2 * np.pi / p.k_T), 2)   # rigid body at 1 Hz
     1.0
     """
-    Ac, Bc, Cc, _ = plant.state_space()
+    return frf_of(plant.J_drive, plant.J_load, plant.c_T, plant.d_T, plant.k_T, f_hz, Ts,
+                  delay_s, lag_s, plant)
+
+
+def frf_of(J_drive: float, J_load: float, c_T: float, d_T: float, k_T: float,
+           f_hz: np.ndarray, Ts: float, delay_s: float = 0.0, lag_s: float = 0.0,
+           plant: TwoMassParams | None = None) -> np.ndarray:
+    """:func:`zoh_frf` from the bare parameters (the fit's inner loop: no object built).
+
+    Partial fractions of eq. (3), ``k_T G(s) = k_T/(J s) + Σ r_i/(s - p_i)`` over the roots
+    p_i of ``J_drive J_load s² + d_T J s + c_T J``, each pole discretised exactly behind the
+    ZOH: ``r (e^{p Ts} - 1)/p / (z - e^{p Ts})`` (``r Ts/(z - 1)`` for p = 0). A (nearly)
+    double root falls back to the matrix exponential.
+    """
     f = np.asarray(f_hz, dtype=float)
     z = np.exp(2j * np.pi * f * Ts)
+    J = J_drive + J_load
+    a2, a1, a0 = J_drive * J_load, d_T * J, c_T * J
+    disc = complex(a1 * a1 - 4 * a2 * a0)
+    if abs(disc) > 1e-10 * a1 * a1 + 1e-10 * 4 * a2 * a0:
+        sq = np.sqrt(disc)
+        p1, p2 = (-a1 + sq) / (2 * a2), (-a1 - sq) / (2 * a2)
+        H = k_T / J * Ts / (z - 1.0)
+        for pa, pb in ((p1, p2), (p2, p1)):
+            r = k_T * (J_load * pa * pa + d_T * pa + c_T) / (pa * a2 * (pa - pb))
+            e = np.exp(pa * Ts)
+            H = H + r * (e - 1) / pa / (z - e)
+        return H * np.exp(-2j * np.pi * f * delay_s) / (1 + 2j * np.pi * f * lag_s)
+    if plant is None:
+        plant = TwoMassParams(J_drive, J_load, c_T, d_T, k_T)
+    Ac, Bc, Cc, _ = plant.state_space()
     lam, V = np.linalg.eig(Ac)
     if np.linalg.cond(V) < 1e8:
         # modal form: H(z) = sum_i res_i (e^{l_i Ts} - 1)/l_i / (z - e^{l_i Ts}), exact ZOH

@@ -2,7 +2,9 @@
 
 :func:`identified_config` is the configuration the experiment's data imply: ``[plant]``
 (J_drive, J_load, c_T, d_T; k_T unchanged), ``control.dead_time`` (the estimated loop delay
-rounded to whole samples), ``control.fs`` (the data's rate) and the suggested uncertainty set
+rounded to whole samples), ``control.fs`` (the data's rate), the fitted current-loop lag
+as ``sim.current_loop = "first_order"`` / ``sim.current_bandwidth_hz`` (if significant) and
+the suggested uncertainty set
 of :func:`tune_uncertainty` in ``[analysis]`` / ``[tune]`` — usable with ``--config`` by every
 command (``design``, ``simulate``, ``analyze``, ``tune``).
 
@@ -22,6 +24,9 @@ from gpcdrive.ident.fit import IdentResult
 
 D_T_SCALE_RANGE = (0.25, 4.0)
 """d_T scales are clipped to this range (d_T is often poorly determined)."""
+LAG_SIGNIFICANT = 0.1
+"""A fitted current-loop lag above this many samples goes into ``identified.toml`` as
+``sim.current_loop = "first_order"`` with ``sim.current_bandwidth_hz = 1/(2π lag)``."""
 
 
 def _range(est: float, ci: tuple[float, float], margin: float) -> tuple[float, float]:
@@ -50,7 +55,8 @@ def tune_uncertainty(result: IdentResult, margin_pct: float = 10.0) -> dict[str,
     dict
         ``analysis.ratio_min`` / ``ratio_max`` (J_load), ``tune.c_T_scales``,
         ``tune.d_T_scales`` (low, 1, high) and ``tune.extra_dead_times`` (the 95 % upper
-        delay beyond the rounded one).
+        delay plus the 95 % upper current-loop lag, in whole samples beyond the rounded
+        delay: the tuner's plants have dead times only).
 
     Example
     -------
@@ -71,7 +77,8 @@ def tune_uncertainty(result: IdentResult, margin_pct: float = 10.0) -> dict[str,
     dt = _range(p.d_T, ci["d_T"], m)
     dt = (max(dt[0], D_T_SCALE_RANGE[0]), min(dt[1], D_T_SCALE_RANGE[1]))
     d = dead_time_samples(result)
-    extra = max(0, math.ceil(ci["delay_s"][1] / result.Ts - 1e-9) - d)
+    lag_hi = ci.get("lag_s", (0.0, 0.0))[1]  # a lag of tau acts like tau of delay below 1/tau
+    extra = max(0, math.ceil((ci["delay_s"][1] + lag_hi) / result.Ts - 1e-9) - d)
     return {"analysis.ratio_min": round(jl[0], 4), "analysis.ratio_max": round(jl[1], 4),
             "tune.c_T_scales": [round(ct[0], 4), 1.0, round(ct[1], 4)],
             "tune.d_T_scales": [round(dt[0], 4), 1.0, round(dt[1], 4)],
@@ -113,6 +120,10 @@ def identified_config(config: Config, result: IdentResult, fs_hz: float | None =
                           "plant.c_T": p.c_T, "plant.d_T": p.d_T,
                           "control.dead_time": dead_time_samples(result),
                           "control.fs": fs_hz if fs_hz is not None else 1.0 / result.Ts}
+    lag = getattr(result, "lag_s", 0.0)
+    if lag > LAG_SIGNIFICANT * result.Ts:  # simulate the identified current loop
+        ov.update({"sim.current_loop": "first_order",
+                   "sim.current_bandwidth_hz": 1.0 / (2 * math.pi * lag)})
     ov.update(tune_uncertainty(result, config["ident"]["tune_margin_pct"]))
     return config.with_overrides(ov)
 

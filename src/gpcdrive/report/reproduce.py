@@ -479,9 +479,10 @@ def stage_tuning(c: Config) -> Stage:
         f"{res['min_damping_over_set']:.3f} over the set",
         "found by search, not by the paper's rules (N_u = 1, long N_p); SI weights"))
     st.claims.append(Claim(
-        "Sec. V, conclusion", "the GPC damps the torsional vibration better than conventional "
-        "(PI) control without losing speed — judged as: a GPC that beats the tuned PI and the "
-        "PI baseline on all five figures (settling time, resonant damping, peak shaft torque, "
+        "Sec. VI (conclusion), robust duel",
+        "the GPC damps the torsional vibration better than conventional (PI) control without "
+        "losing speed — judged as: a GPC that beats the tuned PI and the PI baseline on all "
+        "five figures (settling time, resonant damping, peak shaft torque, "
         "S_un peak, S_yn peak) over the whole set", _verdict(bool(res["dominates_pi"])),
         tune_verdict_text(res),
         "PI tuned by the same search (gains, feedback low-pass / notch, prefilter) on the same "

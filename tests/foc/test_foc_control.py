@@ -158,7 +158,7 @@ def test_estimator_tracks_true_angle_and_detects_mismatch():
 
 
 @pytest.mark.parametrize("over", [
-    [],  # the paper's 40 -> 50 -> 40 rad/s steps with i_S,max = 8 A
+    ["sim.steps=[[0.01, 50.0], [0.15, 40.0]]"],  # 40 -> 50 -> 40 rad/s, i_S,max = 8 A
     ["sim.steps=[[0.01, 60.0], [0.3, 20.0]]", "sim.load_steps=[[0.15, 6.0]]"],
     ["drive.i_s_max=15", "control.i_max=15", "sim.steps=[[0.01, 80.0]]"],
     ["drive.start_magnetised=false", "sim.steps=[[0.25, 50.0]]"],

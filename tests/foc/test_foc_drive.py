@@ -73,7 +73,8 @@ def test_substep_convergence_smooth(small_step):
 
 def test_substep_convergence_backlash():
     """With backlash (kinks inside a step) the order drops, the error still converges."""
-    c = cfg.load(overrides=["sim.t_end=0.25", "plant.backlash_deg=2.52"])
+    c = cfg.load(overrides=["sim.t_end=0.25", "sim.steps=[[0.01, 50.0], [0.15, 40.0]]",
+                            "plant.backlash_deg=2.52"])
     ref = c.with_overrides({"sim.substeps": 128, "sim.drive": "foc"}).simulate()
     err = {n: np.max(np.abs(
         c.with_overrides({"sim.substeps": n, "sim.drive": "foc"}).simulate().w_drive

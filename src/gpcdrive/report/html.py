@@ -25,7 +25,7 @@ LABELS = {
     "final_speed_error": "final speed error [rad/s]",
     "iae": "IAE [rad]",
     "stable": "stable",
-    "sim_stable": "simulation converges",
+    "sim_stable": "stable (poles and simulation)",
     "max_pole_magnitude": "max |z|",
     "resonant_zeta": "resonant-pair damping ζ",
     "max_pole_magnitude_over_set": "worst max |z| over the set",

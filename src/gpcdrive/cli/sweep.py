@@ -45,7 +45,9 @@ largest closed-loop pole magnitude of the simulated loop and the run verdict."""
 
 def _split_top(text: str) -> list[str]:
     """Split at commas outside brackets/quotes (so list values like [[0.01, 50]] survive)."""
-    parts, depth, quote, cur = [], 0, "", []
+    parts: list[str] = []
+    cur: list[str] = []
+    depth, quote = 0, ""
     for ch in text:
         if quote:
             quote = "" if ch == quote else quote

@@ -297,8 +297,8 @@ def run_batch(base: Config, overrides: Iterable[Mapping[str, Any]],
                                      "keep_steps": bool(keep_steps)}, len(scen), cs,
                slicer=_slice_overrides)
     own = executor is None
-    ex = LocalExecutor(min(LocalExecutor(workers).n_workers, max(1, len(scen)))) \
-        if own else executor
+    ex: Executor = LocalExecutor(min(LocalExecutor(workers).n_workers, max(1, len(scen)))) \
+        if executor is None else executor
     try:
         if isinstance(ex, LocalExecutor) and ex.n_workers > 1:
             warm_up(base)

@@ -80,10 +80,11 @@ def frf_of(J_drive: float, J_load: float, c_T: float, d_T: float, k_T: float,
     z = np.exp(2j * np.pi * f * Ts)
     J = J_drive + J_load
     a2, a1, a0 = J_drive * J_load, d_T * J, c_T * J
-    disc = complex(a1 * a1 - 4 * a2 * a0)
-    if abs(disc) > 1e-10 * a1 * a1 + 1e-10 * 4 * a2 * a0:
-        sq = np.sqrt(disc)
-        p1, p2 = (-a1 + sq) / (2 * a2), (-a1 - sq) / (2 * a2)
+    sq = np.sqrt(complex(a1 * a1 - 4 * a2 * a0))
+    p1, p2 = (-a1 + sq) / (2 * a2), (-a1 - sq) / (2 * a2)
+    simple = (abs(p1 - p2) > 1e-6 * max(abs(p1), abs(p2))
+              and min(abs(p1), abs(p2)) * Ts > 1e-9)
+    if simple:  # distinct poles, none at 0 but the rigid-body one
         H = k_T / J * Ts / (z - 1.0)
         for pa, pb in ((p1, p2), (p2, p1)):
             r = k_T * (J_load * pa * pa + d_T * pa + c_T) / (pa * a2 * (pa - pb))

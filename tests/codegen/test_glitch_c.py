@@ -99,3 +99,20 @@ def test_c_issue_examples(setup):
             got = np.array(run(exe, cmds))[:, 0]
             assert got[150] == got[149]  # held
             assert np.max(np.abs(got[150 + N:] - refs[real][150 + N:])) <= TOL
+
+
+def test_c_huge_realised_output_is_clamped_like_python(setup):
+    """#11 5.1 in C: gpc_compute(40, 40); gpc_update(1e308); then 2000 x gpc_step(40, 40): the
+    same outputs and fault counts as the Python RSTController (no fault, no lock-up)."""
+    d, N, n, w0, exes, refs = setup
+    cmds = ["i 40 0", "c 40 40", "u 1e308"] + ["s 40 40"] * 2000
+    ctl = g.RSTController(d, I_MAX, y0=40.0, y_max=W_MAX)
+    ctl.compute(40.0, 40.0)
+    ctl.update(1e308)
+    py = [ctl.step(40.0, 40.0) for _ in range(2000)]
+    got = run(exes["double"], cmds)
+    assert len(got[0]) == 1  # the compute line (requested output)
+    steps = np.array(got[1:])
+    np.testing.assert_array_equal(steps[:, 0], py)
+    assert np.all(steps[:, 2] == 0) and ctl.fault_count == 0
+    assert abs(py[-1]) < I_MAX

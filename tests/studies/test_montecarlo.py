@@ -138,3 +138,22 @@ def test_cli_json_and_files(tmp_path):
 ])
 def test_cli_bad_input(args, needle):
     assert_bad_input(CliRunner().invoke(cli, ["montecarlo", "--n", "4", *args]), needle)
+
+
+def test_pi_keeps_its_nominal_gains_on_every_drawn_plant():
+    c = cfg.load(overrides=[*SHORT, "montecarlo.extra_dead_time_max=2"])
+    st = montecarlo_study(c, n=6, controller="pi", chunk_size=3)
+    nominal = c.with_overrides({"sim.controller": "pi"})
+    kp, ki = nominal.pi_gains()
+    pi = st.payload["base"]["pi"]
+    assert (pi["tuning"], pi["kp"], pi["ki"]) == ("explicit", kp, ki)
+    rows = list(run_study(st, LocalExecutor(1)).rows())
+    assert {r["extra_dead_time"] for r in rows} <= {0, 1, 2}
+    # a drawn row is the direct run of that plant with the nominal PI gains
+    p = draw(distributions(c["montecarlo"]), c["montecarlo"]["seed"], 4)
+    real = nominal.with_overrides({**scenario_overrides(nominal.data, p), "pi.tuning":
+                                   "explicit", "pi.kp": kp, "pi.ki": ki})
+    m = real.simulate().metrics()
+    assert rows[4]["stable"] == m["stable"]
+    assert rows[4]["max_pole_magnitude"] == m["max_pole_magnitude"]
+    assert rows[4]["peak_current_A"] == m["run_peak_current_A"]

@@ -41,14 +41,16 @@ def plot_time_response(result: Any, t_window: tuple[float, float] | None = None,
     ax.plot(t, result.w_ref[sel], "k--", lw=0.9, label="reference")
     if not np.array_equal(result.w_meas, result.w_drive):
         ax.plot(t, result.w_meas[sel], color="0.7", lw=0.6, label="measured")
-    ax.plot(t, result.w_drive[sel], lw=1.2, label="motor")
-    ax.plot(t, result.w_load[sel], lw=1.0, label="load")
+    ax.plot(t, result.w_drive[sel], lw=1.4, label="motor")
+    ax.plot(t, result.w_load[sel], lw=1.0, ls="--", label="load")
     ax.set_ylabel("speed (rad/s)")
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     ax = axes[1]
-    ax.plot(t, result.i_sq_ref[sel], lw=1.0, label="i_sq*")
+    ax.plot(t, result.i_sq_ref[sel], lw=1.8, label="i_sq*")
     if "i_sq" in result.extra and not np.array_equal(result.extra["i_sq"], result.i_sq_ref):
-        ax.plot(t, np.asarray(result.extra["i_sq"])[sel], lw=0.8, label="i_sq")
+        # dashed and thinner: i_sq follows i_sq* one dead time later and nearly covers it
+        ax.plot(t, np.asarray(result.extra["i_sq"])[sel], lw=0.9, ls="--",
+                label="i_sq (realised)")
     i_max = cfg.get("control", {}).get("i_max")
     if i_max is not None:
         for s in (-1, 1):

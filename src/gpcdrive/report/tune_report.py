@@ -94,7 +94,7 @@ def plot_pareto(pareto_search: Sequence[Mapping[str, Any]],
     chosen design, the paper's point, the PI baseline), drawn as labelled stars where their
     figures are finite (verified figures).
     """
-    fig = Figure(figsize=(7.0, 4.6))
+    fig = Figure(figsize=(7.0, 5.6), layout="constrained")
     ax = fig.subplots()
     if pareto_search:
         st = np.array([p["settling_time_s"] for p in pareto_search], float)
@@ -114,13 +114,15 @@ def plot_pareto(pareto_search: Sequence[Mapping[str, Any]],
             ax.scatter([s * 1e3], [1.0 - p], marker="*", s=180, color=COLORS.get(name, "k"),
                        edgecolor="k", zorder=5, label=label)
         else:
-            ax.plot([], [], " ", label=f"{label}: settling {_fmt(s, 1e3)} ms, "
-                                       f"1-max|z| {_fmt(None if p is None else 1 - p)}")
+            st = f"settling {_fmt(s, 1e3)} ms" if _finite(s) else "not settled"
+            ax.plot([], [], " ", label=f"{label} (off the plot): {st}, "
+                                       f"1 - max|z| {_fmt(None if p is None else 1 - p)}")
     ax.set_xlabel("worst-case 2 % settling time over the set (ms)")
     ax.set_ylabel("robustness margin 1 - max |z| over the set")
     ax.set_yscale("log")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2,
+              frameon=False)  # below the axes, never over a point
     ax.set_title("Pareto set (all minimised: settling, max |z|, S_un peak)")
     return fig
 

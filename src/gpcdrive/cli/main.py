@@ -43,8 +43,8 @@ SHORT_HELP: dict[str, str] = {
     "tune": "Robust auto-tuning over the J_load set.",
     "simulate": "Simulate one closed-loop run: metrics, CSV + PNG (or --json).",
     "sweep": "Batch of simulations over a parameter grid, in parallel.",
-    "excite": "Excitation for identification (multisine/PRBS); --simulate runs it.",
-    "identify": "Identify J_drive, J_load, c_T, d_T (+ delay) from experiment data.",
+    "excite": "Excitation for identification (multisine/PRBS), --simulate.",
+    "identify": "Identify the two-mass plant from experiment data (CSV).",
     "montecarlo": "Monte-Carlo robustness: failure probabilities over N drives.",
     "app": "Interactive GPC designer in the browser (local web app).",
 }

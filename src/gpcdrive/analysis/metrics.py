@@ -212,10 +212,10 @@ def run_metrics(result: Any, stable_tol_pct: float = 10.0) -> dict[str, Any]:
     Example
     -------
     >>> import gpcdrive.config as cfg
-    >>> c = cfg.load(overrides=["sim.t_end=0.05", "sim.steps=[[0.01, 41.0]]"])
+    >>> c = cfg.load(overrides=["sim.t_end=1.2", "sim.steps=[[0.01, 41.0]]"])
     >>> m = run_metrics(c.simulate())
-    >>> m["stable"], m["max_pole_magnitude"] < 1
-    (True, True)
+    >>> m["stable"], m["max_pole_magnitude"] < 1, m["settled"]
+    (True, True, True)
     """
     sim = result.config.get("sim", {}) if isinstance(result.config, dict) else {}
     steps = sim.get("steps", [])

@@ -306,8 +306,8 @@ def pi_feedback_rst(kp: float, ki: float, model: DiscreteModel,
     >>> from gpcdrive.plant.discrete import discretize
     >>> m = discretize(TwoMassParams.kiel2010(), 1 / 3000, 1)
     >>> r = pi_feedback_rst(0.5, 10.0, m, PIFilters(lowpass_hz=300.0))
-    >>> r.R.size, r.S.size
-    (2, 3)
+    >>> r.R.size, r.S.size  # the first-order low-pass adds a pole (R_f) but no zero
+    (2, 2)
     """
     pp = pi_polynomials(kp, ki, model.Ts, filters)
     S = poly.mul(pp["S_pi"], pp["N_f"])

@@ -42,8 +42,12 @@ def expm(a: ArrayLike) -> NDArray[np.float64]:
 
     Examples
     --------
-    >>> float(expm([[0.0, 1.0], [0.0, 0.0]])[0, 1])
-    1.0
+    A nilpotent matrix (A² = 0) has the exact exponential I + A:
+
+    >>> import numpy as np
+    >>> bool(np.allclose(expm([[0.0, 1.0], [0.0, 0.0]]), [[1.0, 1.0], [0.0, 1.0]],
+    ...                  rtol=0.0, atol=1e-15))
+    True
     """
     A = np.array(a, dtype=float)
     if A.ndim != 2 or A.shape[0] != A.shape[1]:

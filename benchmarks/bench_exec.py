@@ -3,7 +3,9 @@
 ``python benchmarks/bench_exec.py [--quick]`` measures, in one run on this machine:
 
 * the single-run kernel rate (control steps/s of ``run_two_mass`` alone, 1 s scenario,
-  GPC, backlash, noise) — the ceiling a batch can reach per core;
+  GPC, backlash, noise) — the ceiling a batch can reach per core — measured next to each
+  batch, and for the in-process batch the kernel's share of that batch's own wall time (the
+  kernel calls timed inside the batch: immune to the machine's changing load);
 * a sweep of 1 s scenarios (J_load ratio × backlash × seed) on ``LocalExecutor(1)``,
   ``LocalExecutor(2)`` and a Dask cluster of 2 single-thread workers on 127.0.0.1 (a real
   ``dask scheduler`` and two ``dask worker`` processes, started here): scenarios/s, control
@@ -111,15 +113,33 @@ def sweep_spec(n: int) -> dict:
 def batch(base, spec, ex, label: str, workers: int) -> dict:
     if isinstance(ex, LocalExecutor) and ex.n_workers > 1:
         warm_up(base)
-    t0 = time.perf_counter()
-    run = run_sweep(base, spec, ex)
-    n = sum(1 for _ in run.rows())
-    wall = time.perf_counter() - t0
+    inline = isinstance(ex, LocalExecutor) and ex.n_workers == 1
+    kernel_s = [0.0]
+    if inline:  # time the kernel calls inside this very batch (same load, same moment)
+        from gpcdrive.sim import kernels as sk  # noqa: PLC0415
+
+        kernel = sk.run_two_mass
+
+        def timed(*a):
+            t = time.perf_counter()
+            kernel(*a)
+            kernel_s[0] += time.perf_counter() - t
+
+        sk.run_two_mass = timed
+    try:
+        t0 = time.perf_counter()
+        run = run_sweep(base, spec, ex)
+        n = sum(1 for _ in run.rows())
+        wall = time.perf_counter() - t0
+    finally:
+        if inline:
+            sk.run_two_mass = kernel
     steps = 3001 * n
     return {"executor": label, "workers": workers, "scenarios": n, "wall_s": wall,
             "scenarios_per_s": n / wall, "control_steps_per_s": steps / wall,
             "chunk_size": run.study.chunk_size, "chunks": run.study.n_chunks,
-            "task_time_mean_s": float(np.mean([c["elapsed_s"] for c in run.chunk_log()]))}
+            "task_time_mean_s": float(np.mean([c["elapsed_s"] for c in run.chunk_log()])),
+            "kernel_share_of_wall": kernel_s[0] / wall if inline else None}
 
 
 def task_overhead(ex, n_tasks: int) -> dict:
@@ -247,10 +267,11 @@ def main() -> None:
         ("Batch of 1 s scenarios (GPC, backlash 0-5°, noise)",
          ["executor", "scenarios", "chunk", "wall [s]", "scenarios/s", "control steps/s",
           "kernel alone [steps/s]", "kernel-rate fraction per core",
-          "task overhead / task time"],
+          "kernel share of the batch's own wall time", "task overhead / task time"],
          [[r["executor"], r["scenarios"], r["chunk_size"], r["wall_s"], r["scenarios_per_s"],
            r["control_steps_per_s"], r["kernel_rate_steps_per_s"],
            r["kernel_rate_fraction_per_core"],
+           "—" if r["kernel_share_of_wall"] is None else r["kernel_share_of_wall"],
            r["overhead_fraction_per_task"]] for r in rows]),
         ("Single-run kernel rate (ceiling per core, median of the runs above)",
          ["control steps/s"], [[rate]]),

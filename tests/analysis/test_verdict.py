@@ -179,3 +179,16 @@ def test_reproduce_fig7_claim_at_np200_is_not_reproduced():
     assert claim.verdict == "not reproduced"
     assert "NOT stable" in claim.evidence
     assert st.summary["backlash"]["stable"] is False
+
+
+@pytest.mark.parametrize("over,stable", [
+    (["gpc.Np=200"], True),                           # the dead-time model alone says 1.000056
+    (["gpc.Np=200", "sim.J_load_ratio=0.6"], False),
+])
+def test_foc_linear_approximation_agrees_with_a_long_foc_run(over, stable):
+    # 20 s ≫ the e-fold times of the modes in question (0.35 s and more): the simulation's own
+    # evidence is conclusive here, so the linear approximation of the drive must agree with it
+    c = cfg.load(overrides=["sim.drive=foc", "sim.t_end=20", "sim.steps=[[0.02, 41.0]]", *over])
+    m = c.simulate().metrics()
+    assert m["simulation_stable"] is stable
+    assert m["linear_stable"] is stable and m["stable"] is stable

@@ -216,8 +216,12 @@ def simulate_foc(drive: FOCDrive, controller: Controller, scenario: Scenario, *,
     sig = dict(zip(fk.OUT_NAMES, out, strict=True))
     core = ("w_ref", "w_drive", "w_load", "w_meas", "M_shaft", "i_sq_ref", "twist")
     extra = {k: v for k, v in sig.items() if k not in core}
-    lin = linear_max_pole_magnitude(drive.mechanics.params.replace(k_T=drive.k_T), controller,
-                                    scenario, "deadtime")
+    # linear part: the mechanics with the machine's k_T; the closed PI current loops as a
+    # first-order lag of their designed bandwidth after the scenario's dead time (sim.linear)
+    lin = linear_max_pole_magnitude(
+        drive.mechanics.params.replace(k_T=drive.k_T), controller,
+        scenario.replace(current_loop="first_order",
+                         current_bandwidth_hz=drive.current_bandwidth_hz))
     return FOCResult(
         t=np.arange(run.n_steps) * run.Ts, Ts=run.Ts, config=run_record(drive, scenario),
         extra=extra, linear_max_pole_magnitude=lin, **{k: sig[k] for k in core})

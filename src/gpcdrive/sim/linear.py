@@ -8,10 +8,13 @@ A simulation combines a plant, a speed controller and a scenario. Its *linear pa
   left out), ZOH-discretised at the controller's ``Ts`` with the scenario's dead time and —
   for ``current_loop = "first_order"`` — the first-order current lag of
   ``current_bandwidth_hz`` (:func:`~gpcdrive.plant.discrete.discretize_with_current_lag`).
-  The induction-machine drive passes its mechanics with the machine's k_T and
-  ``current_loop = "deadtime"``: its closed current loops are approximated by the scenario's
-  dead time (the paper's eq. 5; flux taken constant at Ψ_R*, PI current loops and PWM delay
-  not modelled).
+  The induction-machine drive passes its mechanics with the machine's k_T and a scenario
+  with ``current_loop = "first_order"`` at the drive's ``current_bandwidth_hz``: its closed
+  PI current loops are approximated by a first-order lag of their designed bandwidth after
+  the scenario's dead time (flux taken constant at Ψ_R*). Checked against 20 s FOC runs: it
+  agrees with the simulation at N_p = 200 (converges; the pure dead-time model says
+  max |z| = 1.000056) and at J_load ratio 0.6 (converges at N_p = 600, diverges at
+  N_p = 200), where the dead-time model alone was wrong twice.
 
 Also left out everywhere: the current limit (the loop is judged unsaturated), encoder
 quantisation and measurement noise. The closed-loop poles are the roots of

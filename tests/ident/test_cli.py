@@ -82,3 +82,29 @@ def test_identify_json_fields_and_identified_toml(simulated, tmp_path):
     TuneProblem.from_config(ic)  # the suggested uncertainty set is a valid tune problem
     text = CliRunner().invoke(cli, ["identify", str(simulated / "experiment.csv")])
     assert text.exit_code == 0 and "resonance_hz" in text.stdout and "95 %" in text.stdout
+
+
+def test_excite_simulate_with_an_excitation_file(tmp_path):
+    # the experiment driven by r from a file (here the designed one, written by excite)
+    a, b = tmp_path / "a", tmp_path / "b"
+    args = ["--set", "excite.periods=3", "--set", "excite.period_s=0.5",
+            "--set", "excite.f_min_hz=2"]
+    assert CliRunner().invoke(cli, ["excite", "--quiet", "--out", str(a), *args]).exit_code == 0
+    r = CliRunner().invoke(cli, ["excite", "--simulate", "--json", "--out", str(b),
+                                 "--excitation", str(a / "excitation.csv"), *args])
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["experiment"]["excitation"] == str(a / "excitation.csv")
+    ra = read_csv_columns(a / "excitation.csv")
+    d = read_csv(b / "experiment.csv")
+    assert d.n == ra.size and abs(d.r_A - ra).max() < 1e-9
+    bad = CliRunner().invoke(cli, ["excite", "--excitation", str(a / "excitation.csv")])
+    assert_bad_input(bad, "--excitation")
+    wrong_rate = CliRunner().invoke(cli, ["excite", "--simulate", "--set", "control.fs=4000",
+                                          "--excitation", str(a / "excitation.csv")])
+    assert_bad_input(wrong_rate, "control.fs")
+
+
+def read_csv_columns(path):
+    from gpcdrive.ident.dataio import read_columns
+
+    return read_columns(path, ("t_s", "r_A"), (), "test")["r_A"]

@@ -22,7 +22,8 @@ from gpcdrive.cli.common import (
     output_options,
     prepare_out_dir,
 )
-from gpcdrive.ident.dataio import columns_csv, to_csv
+from gpcdrive.errors import ConfigError
+from gpcdrive.ident.dataio import columns_csv, read_excitation, to_csv
 from gpcdrive.ident.excitation import design_excitation
 from gpcdrive.ident.experiment import run_experiment
 
@@ -52,9 +53,13 @@ def _text(s: dict) -> str:
 @click.option("--simulate", "simulate_", is_flag=True,
               help="Also simulate the closed-loop experiment on the configured drive "
                    "(sim.drive) and write experiment.csv for `gpcdrive identify`.")
+@click.option("--excitation", "excitation_path", default=None, metavar="FILE",
+              help="With --simulate: run the experiment with r of this CSV (t_s, r_A at "
+                   "control.fs) instead of the designed excitation.")
 @handle_errors
 def excite(config_path: str | None, preset: str | None, overrides: tuple[str, ...],
-           as_json: bool, out_dir: str | None, quiet: bool, simulate_: bool) -> None:
+           as_json: bool, out_dir: str | None, quiet: bool, simulate_: bool,
+           excitation_path: str | None) -> None:
     """Design the excitation of [excite] (Schroeder multisine or PRBS) with an amplitude that
     keeps i_sq* within excite.current_margin x control.i_max and the speed within
     excite.speed_band_rad_s of sim.w0 (predicted on [plant] under the slow PI speed loop)."""
@@ -64,10 +69,14 @@ def excite(config_path: str | None, preset: str | None, overrides: tuple[str, ..
     s = ex.summary()
     files: dict[str, str | bytes] = {}
     data = None
+    if excitation_path is not None and not simulate_:
+        raise ConfigError("--excitation is invalid without --simulate: allowed together")
     if simulate_:
-        data = run_experiment(c, ex)
+        r = (ex.r if excitation_path is None
+             else read_excitation(excitation_path, c["control"]["fs"]))
+        data = run_experiment(c, r)
         w0 = c["sim"]["w0"]
-        s["experiment"] = {"drive": c["sim"]["drive"],
+        s["experiment"] = {"drive": c["sim"]["drive"], "excitation": excitation_path or "designed",
                            "i_sq_peak_A": float(abs(data.i_sq_ref_A).max()),
                            "speed_deviation_rad_s": float(abs(data.w_M_rad_s - w0).max()),
                            "samples": data.n}

@@ -169,21 +169,70 @@ def read_csv(path: str | Path) -> ExperimentData:
     >>> read_csv(p).n
     20
     """
+    cols = read_columns(path, COLUMNS, OPTIONAL_COLUMNS, "DATA")
+    return ExperimentData(cols["t_s"], cols["r_A"], cols["i_sq_ref_A"], cols["w_M_rad_s"],
+                          cols.get("w_L_rad_s"))
+
+
+def read_excitation(path: str | Path, fs: float) -> np.ndarray:
+    """r (A) per sampling period from an excitation CSV (``t_s,r_A``, e.g. ``excitation.csv``
+    of ``gpcdrive excite``), checked to be uniformly sampled at ``fs`` (Hz).
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file.
+    fs : float
+        The control's sampling frequency (Hz): the file's rate must equal it.
+
+    Returns
+    -------
+    ndarray
+
+    Example
+    -------
+    >>> import tempfile, os
+    >>> t = np.arange(20) / 1000.0
+    >>> p = os.path.join(tempfile.mkdtemp(), "r.csv")
+    >>> _ = open(p, "w").write(columns_csv([("t_s", t), ("r_A", np.ones(20))]))
+    >>> read_excitation(p, 1000.0).size
+    20
+    """
+    cols = read_columns(path, ("t_s", "r_A"), (), "--excitation")
+    t, r = cols["t_s"], cols["r_A"]
+    for name, v in (("t_s", t), ("r_A", r)):
+        bad = np.flatnonzero(~np.isfinite(v))
+        if bad.size:
+            raise DataError(f"{name} is not finite in data row {bad[0] + 1}: allowed finite "
+                            f"numbers only")
+    check_time(t)
+    rate = (t.size - 1) / (t[-1] - t[0])
+    if abs(rate / fs - 1) > UNIFORM_RTOL:
+        raise DataError(f"--excitation is sampled at {rate:.6g} Hz: allowed control.fs = "
+                        f"{fs:g} Hz (one value per control period)")
+    return r
+
+
+def read_columns(path: str | Path, required: tuple[str, ...], optional: tuple[str, ...],
+                 what: str) -> dict[str, np.ndarray]:
+    """Named float columns of a CSV with a header row (``#`` lines skipped); errors name
+    ``what`` (the file's role), the column and the row."""
     p = Path(path)
     try:
         text = p.read_text("utf-8")
     except OSError as e:
-        raise DataError(f"DATA {str(p)!r}: cannot read ({e.strerror})") from None
+        raise DataError(f"{what} {str(p)!r}: cannot read ({e.strerror})") from None
     rows = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     if not rows:
-        raise DataError(f"DATA {str(p)!r} is empty: allowed a header row "
-                        f"{','.join(COLUMNS)} and data rows")
+        raise DataError(f"{what} {str(p)!r} is empty: allowed a header row "
+                        f"{','.join(required)} and data rows")
     header = [h.strip() for h in next(csv.reader([rows[0]]))]
-    missing = [c for c in COLUMNS if c not in header]
+    missing = [c for c in required if c not in header]
     if missing:
-        raise DataError(f"DATA {str(p)!r} lacks column(s) {', '.join(missing)}: allowed a "
-                        f"header with {', '.join(COLUMNS)} (optional {OPTIONAL_COLUMNS[0]})")
-    idx = {c: header.index(c) for c in (*COLUMNS, *OPTIONAL_COLUMNS) if c in header}
+        opt = f" (optional {', '.join(optional)})" if optional else ""
+        raise DataError(f"{what} {str(p)!r} lacks column(s) {', '.join(missing)}: allowed a "
+                        f"header with {', '.join(required)}{opt}")
+    idx = {c: header.index(c) for c in (*required, *optional) if c in header}
     vals = np.full((len(rows) - 1, len(idx)), np.nan)
     for i, row in enumerate(csv.reader(rows[1:])):
         for j, c in enumerate(idx):
@@ -193,6 +242,4 @@ def read_csv(path: str | Path) -> ExperimentData:
                 cell = row[idx[c]] if idx[c] < len(row) else ""
                 raise DataError(f"{c} in data row {i + 1} is {cell!r}: allowed a number"
                                 ) from None
-    cols = dict(zip(idx, vals.T, strict=True))
-    return ExperimentData(cols["t_s"], cols["r_A"], cols["i_sq_ref_A"], cols["w_M_rad_s"],
-                          cols.get("w_L_rad_s"))
+    return dict(zip(idx, vals.T, strict=True))

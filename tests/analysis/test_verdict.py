@@ -81,6 +81,10 @@ def test_verdict_truth_table():
     lin_bad = stability_verdict(1.000056, True, TS, 0.3)
     assert not lin_bad["stable"] and lin_bad["simulation_stable"]
     assert "too short" in lin_bad["stability_reason"]
+    # a window of many e-fold times (5.9 s each) is not "too short": the words say so
+    long_run = stability_verdict(1.000056, True, TS, 60.0)
+    assert not long_run["stable"] and "too short" not in long_run["stability_reason"]
+    assert "although the 60 s simulation converges" in long_run["stability_reason"]
     sim_bad = stability_verdict(0.999, False, TS, 2.0, "no convergence after the step at 1 s")
     assert not sim_bad["stable"] and sim_bad["linear_stable"]
     assert "no convergence after the step at 1 s" in sim_bad["stability_reason"]

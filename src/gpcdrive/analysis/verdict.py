@@ -96,10 +96,16 @@ def stability_verdict(max_pole_magnitude: float | None, simulation_stable: bool,
                       f"response does not converge{detail}: a nonlinear effect (backlash, "
                       f"friction, current limit, sensor quantisation) or a window too short "
                       f"for a slow decay (e-fold time {_fmt_s(tau)})")
-        elif sim_ok:
+        elif sim_ok and t_end_s < 5.0 * tau:
             reason = (f"the linear loop is unstable (max |z| = {mag:.6f} >= 1: the mode grows "
                       f"by a factor e every {_fmt_s(tau)}); the {t_end_s:g} s simulation is "
                       f"too short to show the divergence")
+        elif sim_ok:
+            reason = (f"the linear loop is unstable (max |z| = {mag:.6f} >= 1: the mode grows "
+                      f"by a factor e every {_fmt_s(tau)}) although the {t_end_s:g} s "
+                      f"simulation converges: a nonlinear effect (friction, backlash, the "
+                      f"current limit) holds it, or the linear model of the simulated loop "
+                      f"does not fit it; not judged stable")
         else:
             reason = (f"the linear loop is unstable (max |z| = {mag:.6f} >= 1) and the "
                       f"simulated response does not converge{detail}")

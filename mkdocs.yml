@@ -17,6 +17,7 @@ nav:
   - Tuning: tuning.md
   - Scale-out (Dask, Monte-Carlo): scale-out.md
   - Browser app: app.md
+  - Command line (errors, outputs, limits, start-up): cli.md
   - API reference:
       - Plant: api/plant.md
       - Design: api/design.md

@@ -50,12 +50,14 @@ PAPER_TABLE_II = [  # Table II: fs [kHz], Np, t_calc [µs] (DS1103)
 PAPER_NP_MIN_3KHZ = 200  # Table II
 PAPER_FIG6_RANGES = {"z_inf_1": (0.9848, 0.9852), "z_inf_2": (0.986, 0.994)}  # Fig. 6 b-c axes
 
-FIG7 = {"plant.backlash_deg": 2.52, "sim.w0": 40.0, "sim.steps": [[0.02, 50.0], [1.02, 40.0]],
-        "sim.t_end": 2.0, "control.i_max": 8.0}
+FIG7: dict[str, Any] = {
+    "plant.backlash_deg": 2.52, "sim.w0": 40.0, "sim.steps": [[0.02, 50.0], [1.02, 40.0]],
+    "sim.t_end": 2.0, "control.i_max": 8.0}
 """Fig. 7: backlash 2.52°, 40 → 50 → 40 rad/s, i_S,max = 8 A, operating point of Fig. 7. Each
 step gets 1 s: with the default (SI-weighted) design the loop needs about 0.5 s to settle."""
-FIG89 = {"gpc.lam": 10.0, "control.i_max": 15.0, "sim.w0": 40.0, "sim.steps": [[0.02, 43.0]],
-         "sim.t_end": 1.0}
+FIG89: dict[str, Any] = {
+    "gpc.lam": 10.0, "control.i_max": 15.0, "sim.w0": 40.0, "sim.steps": [[0.02, 43.0]],
+    "sim.t_end": 1.0}
 """Figs. 8-9: λ = 10, i_S,max = 15 A; the 40 → 43 rad/s step is read off the figures' axes."""
 DELTAS = (0.4, 1.0, 5.0)
 

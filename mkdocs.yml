@@ -15,6 +15,7 @@ nav:
   - Induction-machine drive: foc.md
   - C code: codegen.md
   - Tuning: tuning.md
+  - Identification: identification.md
   - Scale-out (Dask, Monte-Carlo): scale-out.md
   - Browser app: app.md
   - Command line (errors, outputs, limits, start-up): cli.md

@@ -288,7 +288,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
     },
     "montecarlo": {
         # each distribution: [lo, hi] uniform, or one number (fixed)
-        "n": _int(1000, "plants drawn (--n overrides)", 1, 1_000_000_000),
+        "n": _int(1000, "plants drawn (--n overrides)", 1, 10_000_000),
         "seed": _int(0, "seed; scenario i draws from the generator seeded (seed, i)", 0,
                      2**32 - 1),
         "J_load_ratio": Field("floats", [0.5, 1.5], "J_load,real / J_load,nominal: [lo, hi] "

@@ -23,6 +23,7 @@ cases, a first-order influence index of every parameter on failure and histogram
 from __future__ import annotations
 
 import math
+from array import array
 from collections.abc import Iterable, Mapping
 from typing import Any
 
@@ -181,6 +182,9 @@ def mc_task(payload: Mapping[str, Any], start: int, stop: int) -> list[dict[str,
     return rows
 
 
+MAX_N = 10_000_000
+"""Largest study (its summary columns take about 1 GB)."""
+
 SPEC_KEYS = ("overshoot_pct_max", "settling_time_s_max", "peak_shaft_torque_Nm_max",
              "peak_current_A_max")
 
@@ -210,8 +214,9 @@ def montecarlo_study(config: Config, n: int | None = None, controller: str | Non
     """
     mc = config["montecarlo"]
     n = mc["n"] if n is None else int(n)
-    if n < 1:
-        raise ConfigError(f"--n = {n} is invalid: allowed an integer >= 1")
+    if not 1 <= n <= MAX_N:
+        raise ConfigError(f"--n = {n} is invalid: allowed an integer 1 .. {MAX_N} (the summary "
+                          f"keeps 13 numbers per scenario in memory)")
     ctl = controller or config["sim"]["controller"]
     if ctl not in ("gpc", "pi"):
         raise ConfigError(f"--controller = {ctl!r} is invalid: allowed one of 'gpc', 'pi'")
@@ -258,10 +263,11 @@ class MonteCarloSummary:
 
     def __init__(self, dist: Mapping[str, tuple[float, float]]) -> None:
         self.dist = {k: (float(v[0]), float(v[1])) for k, v in dist.items()}
-        self.params: dict[str, list[float]] = {k: [] for k in PARAMS}
-        self.metrics: dict[str, list[float]] = {k: [] for k in METRICS}
-        self.flags: dict[str, list[bool]] = {k: [] for k in VIOLATIONS}
-        self.index: list[int] = []
+        # compact columns: 8 bytes per number (a 10^6 study: about 100 MB)
+        self.params: dict[str, array] = {k: array("d") for k in PARAMS}
+        self.metrics: dict[str, array] = {k: array("d") for k in METRICS}
+        self.flags: dict[str, array] = {k: array("b") for k in VIOLATIONS}
+        self.index = array("q")
 
     def add_all(self, rows: Iterable[Mapping[str, Any]]) -> None:
         """Accumulate rows."""
@@ -274,11 +280,13 @@ class MonteCarloSummary:
                 self.metrics[k].append(math.nan if v is None else float(v))
             vs = set(r["violations"])
             for k in VIOLATIONS:
-                self.flags[k].append(k in vs)
+                self.flags[k].append(k in vs)  # array('b') stores the bool as 0/1
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Columns as arrays: parameters, figures, ``fail_<kind>`` and ``fail``."""
-        out = {k: np.asarray(v, float) for k, v in {**self.params, **self.metrics}.items()}
+        out: dict[str, np.ndarray] = {
+            k: np.frombuffer(v, np.float64) if len(v) else np.zeros(0)
+               for k, v in {**self.params, **self.metrics}.items()}
         for k, v in self.flags.items():
             out[f"fail_{k}"] = np.asarray(v, bool)
         out["fail"] = np.zeros(len(self.index), bool)

@@ -196,3 +196,26 @@ def test_foc_linear_approximation_agrees_with_a_long_foc_run(over, stable):
     m = c.simulate().metrics()
     assert m["simulation_stable"] is stable
     assert m["linear_stable"] is stable and m["stable"] is stable
+
+
+def test_analyze_text_aligned_with_units_limits_and_margins():
+    r = CliRunner().invoke(cli, ["analyze"])
+    assert r.exit_code == 0, r.output
+    s = json.loads(CliRunner().invoke(cli, ["analyze", "--json"]).stdout)
+    lines = r.stdout.splitlines()
+    # the J_load table: every row's right edge of "max |z|" under the header's
+    h = next(i for i, ln in enumerate(lines) if ln.strip().startswith("J_load ratio"))
+    edge = lines[h].index("max |z|") + len("max |z|")
+    for ln in lines[h + 1:h + 1 + len(s["robustness"]["ratios"])]:
+        assert ln[:edge].rstrip()[-1].isdigit() and ln[edge] == " "
+    assert "dB (A per rad/s)" in next(ln for ln in lines if ln.strip().startswith("S_un"))
+    # d_T is stable over the whole search range [0.25, 4]: both ends are search limits
+    d_T = next(ln for ln in lines if ln.strip().startswith("d_T"))
+    assert "≤ 0.25 (search limit)" in d_T and "≥ 4 (search limit)" in d_T
+    # the small c_T margin in words, from the bisected boundary of the JSON
+    hi = s["parameters"]["c_T"]["max_stable_ratio"]
+    assert hi < 1.2
+    words = next(ln for ln in lines if ln.startswith("small margins"))
+    assert f"+{(hi - 1) * 100:.2g} % c_T" in words
+    if s["parameters"]["dead_time"]["max_stable"] == s["parameters"]["dead_time"]["nominal"]:
+        assert "one more sample of dead time" in words

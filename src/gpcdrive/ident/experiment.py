@@ -70,12 +70,9 @@ def run_experiment(config: Config, excitation: Excitation | np.ndarray) -> Exper
 
 def _closed_loop(ec: Config, r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(i_sq*, measured motor speed, load speed) of the run of ``ec`` with excitation r."""
-    foc = ec["sim"]["drive"] == "foc"
-    if foc:  # the object API of #12 (plant, controller, scenario)
+    if ec["sim"]["drive"] == "foc":
         out = foc_sim.build_foc_run(ec.foc_drive(), ec.controller(), ec.scenario(),
                                     excitation=r).run()
-    else:
-        out = simmod.pack_two_mass(ec.mechanics(), ec.controller(), ec.scenario(), r).run()
-    if foc:
         return out[fk.O_IQ_REF], out[fk.O_W_MEAS], out[fk.O_W_LOAD]
+    out = simmod.pack_two_mass(ec.mechanics(), ec.controller(), ec.scenario(), r).run()
     return out[sk.SIG_I_SQ_REF], out[sk.SIG_W_MEAS], out[sk.SIG_W_LOAD]

@@ -219,3 +219,10 @@ def test_analyze_text_aligned_with_units_limits_and_margins():
     assert f"+{(hi - 1) * 100:.2g} % c_T" in words
     if s["parameters"]["dead_time"]["max_stable"] == s["parameters"]["dead_time"]["nominal"]:
         assert "one more sample of dead time" in words
+
+
+def test_tune_text_says_not_settled_in_words():
+    from gpcdrive.cli.tune import _settling  # noqa: PLC0415
+
+    assert _settling(math.inf) == "not settled within the hold time (tune.hold_s)"
+    assert _settling(0.1757) == "175.7 ms"

@@ -86,7 +86,7 @@ def _text(s: dict[str, Any]) -> str:
               help="Controller run on every drive (default sim.controller).")
 @executor_options
 @click.option("--chunk-size", type=int, default=None, metavar="N",
-              help="Scenarios per task (default: about 0.5 s of work).")
+              help="Scenarios per task (default: about 2 s of work).")
 @click.option("--fresh", is_flag=True, help="With --out: recompute every chunk.")
 @handle_errors
 def montecarlo(config_path: str | None, preset: str | None, overrides: tuple[str, ...],

@@ -177,7 +177,7 @@ MAX_IN_MEMORY = 100_000
               help="TOML file with a [sweep] table of \"section.key\" = [values].")
 @executor_options
 @click.option("--chunk-size", type=int, default=None, metavar="N",
-              help="Scenarios per task (default: about 0.5 s of work).")
+              help="Scenarios per task (default: about 2 s of work).")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON list (one object per run).")
 @click.option("--out", "out_dir", default=None, metavar="DIR",
               help="Directory for sweep.csv; rows are streamed to DIR/parts as chunks "

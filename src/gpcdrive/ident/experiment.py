@@ -17,10 +17,7 @@ import numpy as np
 from gpcdrive.config import Config
 from gpcdrive.ident.dataio import ExperimentData
 from gpcdrive.ident.excitation import Excitation
-from gpcdrive.sim import foc_kernel as fk
-from gpcdrive.sim import foc_sim
-from gpcdrive.sim import kernels as sk
-from gpcdrive.sim import simulate as simmod
+from gpcdrive.sim.simulate import simulate
 
 
 def experiment_config(config: Config, n_samples: int) -> Config:
@@ -70,9 +67,5 @@ def run_experiment(config: Config, excitation: Excitation | np.ndarray) -> Exper
 
 def _closed_loop(ec: Config, r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(i_sq*, measured motor speed, load speed) of the run of ``ec`` with excitation r."""
-    if ec["sim"]["drive"] == "foc":
-        out = foc_sim.build_foc_run(ec.foc_drive(), ec.controller(), ec.scenario(),
-                                    excitation=r).run()
-        return out[fk.O_IQ_REF], out[fk.O_W_MEAS], out[fk.O_W_LOAD]
-    out = simmod.pack_two_mass(ec.mechanics(), ec.controller(), ec.scenario(), r).run()
-    return out[sk.SIG_I_SQ_REF], out[sk.SIG_W_MEAS], out[sk.SIG_W_LOAD]
+    res = simulate(ec.simulated_plant(), ec.controller(), ec.scenario(), excitation=r)
+    return res.i_sq_ref, res.w_meas, res.w_load

@@ -43,6 +43,19 @@ def test_unrepresentable_models_name_the_keys(override, needle):
     assert "allowed" in r.stderr
 
 
+def test_horizon_inside_the_dead_time_is_bad_input_not_a_crash():
+    # found by a wider campaign: Np = 1 (d = 1) made every gain zero and then divided by zero
+    assert_bad_input(run("design", "--set", "gpc.Np=1"), "gpc.Np = 1")
+
+
+def test_fir_t_filter_is_accepted_by_codegen(tmp_path):
+    # gpc.tau = 0 gives T = 1 + 0 z^-1 + 0 z^-2 (roots at 0): log(0) used to crash codegen
+    r = run("codegen", "--out", str(tmp_path), "--set", "gpc.tau=0")
+    assert r.exit_code == 0, r.output
+    from gpcdrive.control.rst import inverse_T_l1
+    assert inverse_T_l1([1.0, 0.0, 0.0]) == 1.0  # 1/T = 1 exactly
+
+
 # ---- §5.5: accepted but wrong -----------------------------------------------------------------
 
 def test_tune_values_are_not_truncated():

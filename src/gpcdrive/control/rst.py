@@ -77,7 +77,8 @@ def inverse_T_l1(T: np.ndarray) -> float:
     rho = float(np.max(np.abs(np.roots(T))))
     if not rho < 1.0:
         raise ParameterError("T", list(T), "a stable T polynomial (roots inside |z| < 1)")
-    n = int(min(2_000_000, 60.0 / max(-math.log(rho), 1e-12) + 10 * T.size))
+    decay = -math.log(rho) if rho > 0.0 else math.inf  # rho = 0: 1/T is a finite series
+    n = int(min(2_000_000, 60.0 / max(decay, 1e-12) + 10 * T.size))
     h = poly.series([1.0], T, n)
     return float(np.sum(np.abs(h)))
 

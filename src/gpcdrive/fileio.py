@@ -123,8 +123,11 @@ class OutputSet:
         """Write the set member ``name`` (str as UTF-8); returns its final path."""
         payload = data.encode("utf-8") if isinstance(data, str) else data
         p = self.path(name)
-        with open(p, "wb") as fh:  # plain open(): mode 0666 & ~umask
-            fh.write(payload)
+        try:
+            with open(p, "wb") as fh:  # plain open(): mode 0666 & ~umask
+                fh.write(payload)
+        except OSError as e:  # name the destination, not the hidden staging file
+            raise type(e)(e.errno, e.strerror, str(self.directory / name)) from None
         return self.directory / name
 
 

@@ -6,6 +6,7 @@ the directory lock, modes) and through the commands: ``codegen`` with ``gpc.c`` 
 ``simulate`` runs into one ``--out``.
 """
 
+import errno
 import os
 import signal
 import stat
@@ -127,6 +128,25 @@ def test_simulate_with_sim_png_a_directory_writes_nothing(tmp_path):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and str(tmp_path / "sim.png") in lines[0], lines
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sim.png"]  # no sim.csv beside
+
+
+def test_full_disk_keeps_the_old_set_and_names_the_file(tmp_path, monkeypatch):
+    r = CliRunner().invoke(cli, ["simulate", *SHORT, "--out", str(tmp_path), "--quiet"])
+    assert r.exit_code == 0
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    real_open = open
+
+    def full(path, mode="r", *a, **k):  # the disk fills up while the PNG is written
+        if "w" in mode and str(path).endswith("sim.png"):
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        return real_open(path, mode, *a, **k)
+
+    monkeypatch.setattr(fileio, "open", full, raising=False)
+    r = CliRunner().invoke(cli, ["simulate", *SHORT, "--set", "sim.w0=41", "--out",
+                                 str(tmp_path), "--quiet"])
+    assert r.exit_code == 1 and r.stdout == ""
+    assert r.stderr.strip() == f"error: {tmp_path / 'sim.png'}: No space left on device"
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
 
 
 def _set_of(out: Path) -> tuple[int, int, bytes]:

@@ -16,7 +16,7 @@ import tomllib
 from collections.abc import Callable, Iterable, Mapping
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from gpcdrive.cost import check_simulation
 from gpcdrive.design.gpc import GPCDesign, GPCSettings, Scaling, design_gpc
@@ -28,6 +28,10 @@ from gpcdrive.plant.nonlinear import NonlinearTwoMass
 from gpcdrive.plant.two_mass import TwoMassParams
 from gpcdrive.schema import Field, fields_of, to_config_value
 from gpcdrive.schema import check_value as _check_value
+
+if TYPE_CHECKING:  # the runtime imports are lazy (numba)
+    from gpcdrive.control.pi import PIController
+    from gpcdrive.sim.result import SimulationResult
 from gpcdrive.sim.drive import FOCDrive
 from gpcdrive.sim.scenario import Scenario
 
@@ -626,7 +630,7 @@ class Config:
         return tune_pi(self.plant(), pc["tuning"], t_sigma, a=pc["a"],
                        bandwidth_hz=pc["bandwidth_hz"], kp=pc["kp"], ki=pc["ki"])
 
-    def pi_controller(self):  # -> PIController (lazy: numba)
+    def pi_controller(self) -> PIController:  # lazy: numba
         """The PI baseline of ``[pi]`` (gains of :meth:`pi_gains`, filters, ±control.i_max).
 
         Examples
@@ -641,7 +645,7 @@ class Config:
         kp, ki = self.pi_gains()
         return PIController(kp, ki, self.Ts, u_max=self["control"]["i_max"], filters=filters)
 
-    def controller(self, design: GPCDesign | None = None):  # -> GPCDesign | PIController
+    def controller(self, design: GPCDesign | None = None) -> GPCDesign | PIController:
         """The speed controller ``sim.controller`` of :meth:`design_config`: the GPC design
         (``design`` if given, checked against ``Ts``) or :meth:`pi_controller`.
 
@@ -657,7 +661,7 @@ class Config:
             return d
         return dc.pi_controller()
 
-    def simulate(self, design: GPCDesign | None = None):  # -> SimulationResult
+    def simulate(self, design: GPCDesign | None = None) -> SimulationResult:
         """The closed-loop run of ``[sim]`` (``design`` replaces :meth:`design` for the GPC).
 
         The config-driven entry point: ``simulate(self.simulated_plant(),

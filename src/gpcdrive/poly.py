@@ -60,7 +60,7 @@ def evaluate(p: ArrayLike, z: ArrayLike) -> NDArray[np.complex128]:
     p = as_poly(p)
     zinv = 1.0 / np.asarray(z, dtype=complex)
     # Horner in z^-1
-    out = np.zeros_like(zinv)
+    out: NDArray[np.complex128] = np.zeros_like(zinv)
     for c in p[::-1]:
         out = out * zinv + c
     return out

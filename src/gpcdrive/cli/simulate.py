@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 from typing import Any
 
 import click
@@ -61,12 +62,14 @@ OUTPUT_SET = ("sim.csv", "sim.png", "sim.npz")
 """The files of one ``simulate --out`` run: replaced together (a stale sim.npz is removed)."""
 
 
-def write_outputs(result: SimulationResult, out_dir, npz: bool = False) -> list[str]:
+def write_outputs(result: SimulationResult, out_dir: str | Path, npz: bool = False
+                  ) -> list[str]:
     """Write ``sim.csv`` and ``sim.png`` (and ``sim.npz``) to ``out_dir`` as one output set
     (all replaced or none, see :func:`gpcdrive.fileio.output_set`); returns the paths."""
     from gpcdrive.report.timeplots import figure_png  # noqa: PLC0415  (matplotlib: only here)
 
-    files = {"sim.csv": result.csv_text(), "sim.png": figure_png(result.plot())}
+    files: dict[str, bytes | str] = {"sim.csv": result.csv_text(),
+                                     "sim.png": figure_png(result.plot())}
     if npz:
         files["sim.npz"] = result.npz_bytes()
     with output_set(out_dir, OUTPUT_SET) as w:

@@ -148,7 +148,7 @@ def tune(config_path: str | None, preset: str | None, overrides: tuple[str, ...]
 def _write_outputs(out: Any, s: dict[str, Any], problem: TuneProblem, c: Any) -> None:
     cand = s["parameters"]
     runs, summaries, sens = comparison(problem, s)
-    files = {
+    files: dict[str, bytes | str] = {
         "pareto.png": tr.figure_png(tr.plot_pareto(s["pareto_search"], summaries, s["pareto"])),
         "fronts.png": tr.figure_png(tr.plot_fronts(s)),
         "robustness.png": tr.figure_png(tr.plot_robustness(summaries)),

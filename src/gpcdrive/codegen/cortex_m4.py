@@ -26,6 +26,7 @@ import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -250,7 +251,7 @@ class M4Result:
         return b.view(np.float32).astype(float)
 
 
-def _run(cmd: list[str], timeout: float = 120.0, **kw) -> subprocess.CompletedProcess:
+def _run(cmd: list[str], timeout: float = 120.0, **kw: Any) -> subprocess.CompletedProcess[str]:
     return subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=timeout, **kw)
 
 

@@ -197,7 +197,7 @@ def pack_foc(est: InductionMachineParams, s: FOCSettings, Ts: float) -> np.ndarr
 
 
 @njit(cache=True)
-def foc_measure(fp, st, i_a, i_b, w_m):
+def foc_measure(fp: np.ndarray, st: np.ndarray, i_a: float, i_b: float, w_m: float) -> None:
     """Sample currents (A) and speed (rad/s): Park transform, flux angle and frame speed."""
     st[FS_I_A] = i_a
     st[FS_I_B] = i_b
@@ -220,7 +220,7 @@ def foc_measure(fp, st, i_a, i_b, w_m):
 
 
 @njit(cache=True)
-def foc_flux(fp, st):
+def foc_flux(fp: np.ndarray, st: np.ndarray) -> float:
     """I-P flux controller → i_sd* (A); returns the q-current limit i_sq,lim (A)."""
     i_max = fp[FP_IS_MAX]
     e = fp[FP_PSI_REF] - st[FS_PSI]
@@ -241,7 +241,7 @@ def foc_flux(fp, st):
 
 
 @njit(cache=True)
-def foc_feedforward(fp, st):
+def foc_feedforward(fp: np.ndarray, st: np.ndarray) -> tuple[float, float]:
     """Decoupling voltages (ff_d, ff_q) (V) at the last measured state (for initialisation)."""
     if fp[FP_DECOUPLE] == 0.0:
         return 0.0, 0.0
@@ -253,7 +253,7 @@ def foc_feedforward(fp, st):
 
 
 @njit(cache=True)
-def foc_current(fp, st, i_sq_ref, u_out):
+def foc_current(fp: np.ndarray, st: np.ndarray, i_sq_ref: float, u_out: np.ndarray) -> None:
     """PI current control with decoupling → stator-voltage reference u_out = (u_α*, u_β*) (V).
 
     ``i_sq_ref`` is limited to ±i_sq,lim of :func:`foc_flux` (normally already done by the speed
@@ -295,7 +295,7 @@ def foc_current(fp, st, i_sq_ref, u_out):
 
 
 @njit(cache=True)
-def foc_estimate(fp, st):
+def foc_estimate(fp: np.ndarray, st: np.ndarray) -> None:
     """Current-model rotor-flux estimator: advance ψ̂ to the next sampling instant."""
     a = fp[FP_A_EST]
     b = (1.0 - a) * fp[FP_LM]
@@ -309,7 +309,8 @@ def foc_estimate(fp, st):
 
 
 @njit(cache=True)
-def foc_step(fp, st, i_a, i_b, w_m, i_sq_ref, u_out):
+def foc_step(fp: np.ndarray, st: np.ndarray, i_a: float, i_b: float, w_m: float,
+             i_sq_ref: float, u_out: np.ndarray) -> float:
     """One whole FOC period for a given q-current reference (A); returns i_sq,lim (A)."""
     foc_measure(fp, st, i_a, i_b, w_m)
     lim = foc_flux(fp, st)

@@ -51,7 +51,7 @@ RST_HIST = HEADER + 2
 
 
 def rst_pack(gT1: float, T: np.ndarray, Gamma: np.ndarray, St: np.ndarray, gTt: np.ndarray,
-             y_max: float = Y_MAX_DEFAULT):
+             y_max: float = Y_MAX_DEFAULT) -> np.ndarray:
     """Coefficient array of the RST kernel (see module docstring); ``y_max`` is the
     plausibility bound on |y| and |w| (rad/s)."""
     nt = T.size - 1

@@ -169,7 +169,7 @@ def pi_pack(kp: float, ki: float, Ts: float, filters: PIFilters | None = None) -
 
 
 @njit(cache=True, inline="always")
-def _biquad(coef, state, j, x):
+def _biquad(coef: np.ndarray, state: np.ndarray, j: int, x: float) -> float:
     """One sample of biquad j (coefficients at PI_NBASE + 5 j, state at PI_BQ_STATE + 4 j)."""
     c = PI_NBASE + 5 * j
     s = PI_BQ_STATE + 4 * j
@@ -183,7 +183,8 @@ def _biquad(coef, state, j, x):
 
 
 @njit(cache=True)
-def pi_init(coef, state, y0, u0, u_lo, u_hi):
+def pi_init(coef: np.ndarray, state: np.ndarray, y0: float, u0: float, u_lo: float,
+            u_hi: float) -> None:
     """Bumpless start in steady state at speed y0 (reference y0) with output u0."""
     state[:] = 0.0
     state[k.U_PREV] = u0
@@ -196,7 +197,7 @@ def pi_init(coef, state, y0, u0, u_lo, u_hi):
 
 
 @njit(cache=True)
-def pi_compute(coef, state, y, w):
+def pi_compute(coef: np.ndarray, state: np.ndarray, y: float, w: float) -> float:
     """Requested output (not limited) for measurement y and reference w (rad/s)."""
     if not (math.isfinite(y) and math.isfinite(w)):
         state[k.PENDING] = 2.0
@@ -216,7 +217,7 @@ def pi_compute(coef, state, y, w):
 
 
 @njit(cache=True)
-def pi_update(coef, state, u_real):
+def pi_update(coef: np.ndarray, state: np.ndarray, u_real: float) -> None:
     """Record the realised output: the integrator tracks it (anti-windup)."""
     if not k._hold_or_check(state, u_real):
         return
@@ -225,7 +226,7 @@ def pi_update(coef, state, u_real):
 
 
 @njit(cache=True)
-def pi_step(coef, state, y, w):
+def pi_step(coef: np.ndarray, state: np.ndarray, y: float, w: float) -> float:
     """compute → limit → update; returns the limited output (A)."""
     u = k.clip(pi_compute(coef, state, y, w), state[k.U_LO], state[k.U_HI])
     pi_update(coef, state, u)

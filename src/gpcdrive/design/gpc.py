@@ -191,7 +191,7 @@ class GPCSettings:
         if ("tau" in changes or "T_order" in changes) and "T" not in changes:
             vals["T"] = None
         vals.update(changes)
-        return GPCSettings(**vals)  # type: ignore[arg-type]
+        return GPCSettings(**vals)
 
 
 @dataclass(frozen=True, eq=False)
@@ -295,7 +295,8 @@ class _Series:
              - np.convolve(self.Bbar, ch[: self.nG])[: self.nG])
         return S, G
 
-    def _rows(self, N1: int, N2: int, n: int, terms: list[tuple[np.ndarray, np.ndarray]]):
+    def _rows(self, N1: int, N2: int, n: int, terms: list[tuple[np.ndarray, np.ndarray]]
+              ) -> np.ndarray:
         j = np.arange(N1, N2 + 1)[:, None]
         k = np.arange(n)[None, :]
         out = np.zeros((j.size, n))

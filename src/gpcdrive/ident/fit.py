@@ -251,7 +251,8 @@ _LO = np.array([-30.0, -30.0, -30.0, math.log(D_T_FLOOR), 0.0, 0.0])
 _HI = np.array([30.0, 30.0, 30.0, 30.0, 50.0, 50.0])
 
 
-def _residuals(x, free, theta0, f, G, sw, k_T, Ts):
+def _residuals(x: np.ndarray, free: np.ndarray, theta0: np.ndarray, f: np.ndarray,
+               G: np.ndarray, sw: np.ndarray, k_T: float, Ts: float) -> np.ndarray:
     th = theta0.copy()
     th[free] = x
     Jd, Jl, c, d = np.exp(th[:4])
@@ -379,7 +380,7 @@ def validate_time(plant: TwoMassParams, delay_s: float, lag_s: float, data: Expe
 
     yd = detrend(y)
     e = detrend(y - ym)
-    nrmse = float(np.linalg.norm(e) / max(np.linalg.norm(yd), 1e-300))
+    nrmse = float(np.linalg.norm(e) / max(float(np.linalg.norm(yd)), 1e-300))
     return nrmse, {"t_s": t, "w_meas": yd, "w_model": yd - e}
 
 

@@ -126,7 +126,8 @@ def detect_period(r: np.ndarray) -> int | None:
     return None
 
 
-def _periodic(r, i, w, fs, P, periods):
+def _periodic(r: np.ndarray, i: np.ndarray, w: np.ndarray, fs: float, P: int,
+              periods: range | list[int]) -> tuple[np.ndarray, dict[str, np.ndarray], int]:
     seg = np.stack([np.stack([s[k * P:(k + 1) * P] for k in periods]) for s in (r, i, w)])
     R, I, W = np.fft.rfft(seg, axis=-1)
     # noise of w_M per bin: scatter of W_p - G I_p over the periods (G = mean W / mean I)
@@ -141,7 +142,8 @@ def _periodic(r, i, w, fs, P, periods):
     return np.fft.rfftfreq(P, 1 / fs), S, len(periods)
 
 
-def _welch(r, i, w, fs, nperseg):
+def _welch(r: np.ndarray, i: np.ndarray, w: np.ndarray, fs: float, nperseg: int
+           ) -> tuple[np.ndarray, dict[str, np.ndarray], int]:
     kw = {"fs": fs, "nperseg": nperseg, "noverlap": nperseg // 2, "window": "hann",
           "detrend": "linear"}
     f, rr = welch(r, **kw)

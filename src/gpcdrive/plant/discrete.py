@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -93,7 +94,7 @@ class DiscreteModel:
         """Output y(0..n-1) for a unit step of u applied at t = 0 (y(0) = 0)."""
         return poly.series(self.num, poly.mul(self.A, poly.DELTA), n)
 
-    def to_control(self):  # -> control.TransferFunction
+    def to_control(self) -> Any:  # control.TransferFunction (python-control is untyped)
         """python-control ``TransferFunction`` with ``dt = Ts`` (positive powers of z)."""
         import control  # python-control is a dependency; imported lazily: it is slow to load
 

@@ -67,7 +67,7 @@ def expm(a: ArrayLike) -> NDArray[np.float64]:
              + b[7] * A6 + b[5] * A4 + b[3] * A2 + b[1] * ident)
     V = (A6 @ (b[12] * A6 + b[10] * A4 + b[8] * A2)
          + b[6] * A6 + b[4] * A4 + b[2] * A2 + b[0] * ident)
-    R = np.linalg.solve(V - U, V + U)
+    R = np.asarray(np.linalg.solve(V - U, V + U), dtype=np.float64)
     for _ in range(s):
         R = R @ R
     return R

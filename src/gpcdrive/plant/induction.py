@@ -7,6 +7,7 @@ and the T-circuit rotor flux as real (α, β) pairs in the stationary frame.
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from gpcdrive.plant.machine import (
@@ -35,7 +36,8 @@ __all__ = ["IP_INV_LSIG", "IP_INV_TAU_R", "IP_KR", "IP_LM", "IP_LR", "IP_LSIG", 
 
 
 @njit(cache=True)
-def im_deriv(x, o, u_a, u_b, w_m, ip, dx):
+def im_deriv(x: np.ndarray, o: int, u_a: float, u_b: float, w_m: float, ip: np.ndarray,
+             dx: np.ndarray) -> None:
     """Write dx/dt of the electrical state ``x[o:o+4] = [i_α, i_β, ψ_α, ψ_β]`` into
     ``dx[o:o+4]`` for stator voltage (u_a, u_b) (V) and mechanical speed ``w_m`` (rad/s);
     stationary frame. (The offset ``o`` lets a kernel embed the state in a larger vector.)"""
@@ -55,6 +57,6 @@ def im_deriv(x, o, u_a, u_b, w_m, ip, dx):
 
 
 @njit(cache=True)
-def im_torque(x, o, ip):
+def im_torque(x: np.ndarray, o: int, ip: np.ndarray) -> float:
     """Air-gap torque 1.5 p k_r (ψ_r × i_s) (Nm) of the electrical state ``x[o:o+4]``."""
     return 1.5 * ip[IP_P] * ip[IP_KR] * (x[o + 2] * x[o + 1] - x[o + 3] * x[o])

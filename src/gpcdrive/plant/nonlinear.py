@@ -9,13 +9,14 @@ with the dead-zone backlash model and the friction of
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 from gpcdrive.errors import ParameterError
 from gpcdrive.plant.two_mass import TwoMassParams
 from gpcdrive.schema import check_fields, param
 
 
-def _nonneg(doc: str, unit: str, key: str, **kw: object) -> object:
+def _nonneg(doc: str, unit: str, key: str, **kw: Any) -> Any:
     return param(0.0, "float", doc, unit, key=f"plant.{key}", lo=0.0, **kw)
 
 

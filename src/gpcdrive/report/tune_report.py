@@ -110,12 +110,12 @@ def plot_pareto(pareto_search: Sequence[Mapping[str, Any]],
     for name, m in marks.items():
         s, p = m.get("settling_time_s"), m.get("max_pole_magnitude_over_set")
         label = LABELS.get(name, name)
-        if _finite(s) and _finite(p):
+        if s is not None and p is not None and _finite(s) and _finite(p):
             ax.scatter([s * 1e3], [1.0 - p], marker="*", s=180, color=COLORS.get(name, "k"),
                        edgecolor="k", zorder=5, label=label)
         else:
-            st = f"settling {_fmt(s, 1e3)} ms" if _finite(s) else "not settled"
-            ax.plot([], [], " ", label=f"{label} (off the plot): {st}, "
+            txt = f"settling {_fmt(s, 1e3)} ms" if _finite(s) else "not settled"
+            ax.plot([], [], " ", label=f"{label} (off the plot): {txt}, "
                                        f"1 - max|z| {_fmt(None if p is None else 1 - p)}")
     ax.set_xlabel("worst-case 2 % settling time over the set (ms)")
     ax.set_ylabel("robustness margin 1 - max |z| over the set")

@@ -20,7 +20,7 @@ if TYPE_CHECKING:
     from gpcdrive.control.foc import FOCSettings
 
 
-def _pos(default: float, doc: str, unit: str, key: str, **kw: Any) -> Any:
+def _pos(default: float | None, doc: str, unit: str, key: str, **kw: Any) -> Any:
     return param(default, "float", doc, unit, key=f"drive.{key}", lo=0.0, lo_open=True, **kw)
 
 

@@ -87,7 +87,7 @@ class FOCPackedRun:
     def run(self) -> np.ndarray:
         """Run the kernel; returns the signal array ``(N_OUT, n_steps)``."""
         out = np.empty((fk.N_OUT, self.n_steps))
-        fk.run_foc(*self.kernel_args(), out)
+        fk.run_foc(*self.kernel_args(), out)  # type: ignore[call-arg]  # arity hidden by *args
         return out
 
 
@@ -104,7 +104,7 @@ def build_foc_run(drive: FOCDrive, controller: Controller | None, scenario: Scen
     elif iq_ext is None or Ts is None:
         raise ParameterError("controller", None, "a GPCDesign, RST or PIController (None "
                              "only with iq_ext and Ts)")
-    Ts = float(Ts)  # type: ignore[arg-type]
+    Ts = float(Ts)
     m = drive.machine
     st = drive.foc_settings(scenario.i_max_A)
     n_sub = scenario.substeps

@@ -213,7 +213,7 @@ def ctl_step(kind, coef, cstate, y, w):
     return pi_step(coef, cstate, y, w)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False)  # type: ignore[call-overload]  # _nrt: private, not in stubs
 def run_two_mass(n_steps, substeps, Ts, mp, ap, sp, kind, coef, cstate, ref_k, ref_v, w0,
                  load_k, load_v, M_load0, x, phi, rng, exc, out, ss, ast):
     """Closed loop over n_steps periods; fills ``out[N_SIG, n_steps]`` (see SIGNAL_NAMES).

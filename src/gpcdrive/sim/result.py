@@ -130,7 +130,7 @@ class SimulationResult:
         tol = self.config.get("sim", {}).get("stable_tol_pct", 10.0)
         return run_metrics(self, stable_tol_pct=tol)
 
-    def plot(self, **kwargs: Any):  # -> matplotlib.figure.Figure
+    def plot(self, **kwargs: Any) -> Any:  # matplotlib.figure.Figure (sim/ never imports it)
         """Fig. 7-style figure (speed, i_sq*, shaft torque); see report.timeplots."""
         # lazy: numeric modules do not import matplotlib
         from gpcdrive.report.timeplots import plot_time_response  # noqa: PLC0415

@@ -71,7 +71,8 @@ def controller_parts(controller: Controller) -> tuple[int, np.ndarray, np.ndarra
             coef = hit[1].copy()
         else:
             dev = controller.deviation_form()
-            coef = ck.rst_pack(dev["gT1"], dev["T"], dev["Gamma"], dev["St"], dev["gTt"])
+            coef = ck.rst_pack(float(dev["gT1"]), np.asarray(dev["T"]), np.asarray(dev["Gamma"]),
+                               np.asarray(dev["St"]), np.asarray(dev["gTt"]))
             with _rst_coef_lock:
                 _rst_coef_cache[id(controller)] = (controller, coef.copy())
                 while len(_rst_coef_cache) > RST_COEF_CACHE_SIZE:

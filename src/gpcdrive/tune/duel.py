@@ -57,7 +57,7 @@ from gpcdrive.tune.search import (
     score,
     search,
 )
-from gpcdrive.tune.spec import PAPER_OPERATING_POINT, PARAMETERS, REASONS
+from gpcdrive.tune.spec import PAPER_OPERATING_POINT, PARAMETERS, REASONS, TuneSpec
 
 DUEL_MARGIN: dict[str, float] = {"settling_time_s": 1.0, "min_damping_over_set": 0.005,
                                  "peak_shaft_torque_Nm": 0.005, "S_un_peak_db": 0.1,
@@ -68,7 +68,7 @@ verification's, so a bare tie would not survive it."""
 
 
 def duel_spec(problem: TuneProblem, rivals: Sequence[dict[str, Any]],
-              standard: bool = False):  # -> TuneSpec
+              standard: bool = False) -> TuneSpec:
     """``problem.spec`` tightened so that meeting it means beating every rival on all five
     figures (by :data:`DUEL_MARGIN`); with ``standard`` the noise figures are the standard
     forms |CS| and |S| (:data:`~gpcdrive.tune.pareto.STANDARD_KEYS`) instead of the paper's
@@ -153,7 +153,7 @@ def summary(v: dict[str, Any], problem: TuneProblem) -> dict[str, Any]:
     :func:`~gpcdrive.tune.search._summary`) or PI (``parameters`` + the same figure keys).
     Both carry ``controller`` and ``parameters`` (the searched candidate)."""
     if v.get("controller") == "pi":
-        out = {"settings": None}
+        out: dict[str, Any] = {"settings": None}
         out.update({k: v[k] for k in FIGURE_KEYS})
         out["verified"] = bool(v["meets_spec"])
         out["reasons"] = list(v["reasons"])

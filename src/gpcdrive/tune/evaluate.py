@@ -201,7 +201,8 @@ def prefiltered_steps(steps: list[list[float]], w0: float, t_end: float, Ts: flo
     b0, a1 = lp[0], lp[3]
     k_idx = [math.ceil(t / Ts - 1e-9) for t, _ in steps]
     n = int(math.floor(t_end / Ts + 1e-9)) + 1
-    out, wf, j, w = [], float(w0), 0, float(w0)
+    out: list[list[float]] = []
+    wf, j, w = float(w0), 0, float(w0)
     tol = PREFILTER_TOL * max(abs(float(v) - float(w0)) for _, v in steps)
     for k in range(k_idx[0], n):
         while j < len(steps) and k >= k_idx[j]:
@@ -271,7 +272,14 @@ def analyse_design(des: GPCDesign | RST, problem: TuneProblem, refine_peaks: boo
     """
     cases = problem.linear_cases()
     rst = des.rst if isinstance(des, GPCDesign) else des
-    mags, zetas, zall, sun, syn, sstd, cs, nyq = [], [], [], [], [], [], [], []
+    mags: list[float] = []
+    zetas: list[float] = []
+    zall: list[float] = []
+    sun: list[float] = []
+    syn: list[float] = []
+    sstd: list[float] = []
+    cs: list[float] = []
+    nyq: list[tuple[float, float]] = []
     for case, model in zip(cases, problem.linear_models, strict=True):
         poles = rst.poles(model)
         mags.append(float(np.max(np.abs(poles))))
@@ -323,7 +331,7 @@ def simulate_design(des: GPCDesign | None, problem: TuneProblem,
     ``"results"`` (for the report; not picklable-light, so off in the search).
     """
     cases = problem.simulation_cases() if cases is None else cases
-    per_case: list[dict[str, float]] = []
+    per_case: list[dict[str, Any]] = []
     results = []
     for case in cases:
         ctl = "pi" if des is None else "gpc"

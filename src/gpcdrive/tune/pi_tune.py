@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from gpcdrive.control.pi import PIFilters, loop_delay_s, pi_feedback_rst, tune_pi
+from gpcdrive.design.rst import RST
 from gpcdrive.errors import GpcdriveError, ParameterError
 from gpcdrive.tune.evaluate import (
     TuneProblem,
@@ -157,7 +158,7 @@ class PISpace:
         """A copy with some fields changed (validated again)."""
         vals = {f.name: getattr(self, f.name) for f in fields(self)}
         vals.update(changes)
-        return PISpace(**vals)  # type: ignore[arg-type]
+        return PISpace(**vals)
 
 
 def with_gains(cand: dict[str, float], problem: TuneProblem) -> dict[str, float]:
@@ -196,7 +197,7 @@ def baseline_candidate(problem: TuneProblem) -> dict[str, float]:
             "kp": kp, "ki": ki, **{k: float(pc[k]) for k in FILTER_KEYS}}
 
 
-def pi_rst_of(cand: dict[str, float], problem: TuneProblem):  # -> RST
+def pi_rst_of(cand: dict[str, float], problem: TuneProblem) -> RST:
     """The candidate's feedback law in RST form on the nominal model (for the analysis)."""
     return pi_feedback_rst(float(cand["kp"]), float(cand["ki"]), problem.nominal_model,
                            filters_of(cand))

@@ -367,7 +367,8 @@ def search(problem: TuneProblem, n_samples: int = 1024, refine_budget: int = 120
             log(f"coarse stage: {n_coarse} candidates, {nf} of them feasible, "
                 f"{t_coarse:.1f} s (the refinement adds more; totals at the end)")
         ranked = sorted(ev.results, key=score)
-        starts, keys = [], set()
+        starts: list[dict[str, Any]] = []
+        keys: set[Any] = set()
         for r in ranked:
             if len(starts) >= n_starts or refine_budget <= 0:
                 break

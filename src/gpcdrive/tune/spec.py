@@ -111,7 +111,7 @@ class UncertaintySet:
         """A copy with some fields changed (validated again)."""
         vals = {f.name: getattr(self, f.name) for f in fields(self)}
         vals.update(changes)
-        return UncertaintySet(**vals)  # type: ignore[arg-type]
+        return UncertaintySet(**vals)
 
     def linear_cases(self, nominal: TwoMassParams, dead_time: int) -> list[PlantCase]:
         """Every linear plant of the set (ratio × c_T scale × d_T scale × dead time)."""
@@ -243,7 +243,7 @@ class TuneSpec:
         """A copy with some fields changed (validated again)."""
         vals = {f.name: getattr(self, f.name) for f in fields(self)}
         vals.update(changes)
-        return TuneSpec(**vals)  # type: ignore[arg-type]
+        return TuneSpec(**vals)
 
     def analysis_violations(self, fig: dict[str, float]) -> list[str]:
         """Reasons (of :data:`REASONS`) why worst-case analysis figures ``fig`` fail the spec."""
@@ -520,10 +520,11 @@ class SearchSpace:
         N1 = max(int(dead_time), 1) + int(c["N1_extra"])
         n = int(c["Np"]) - N1 + 1
         if float(c["delta_ramp"]) > 0.0 and n >= 1:
-            delta = tuple(delta_sequence(float(delta), float(c["delta_ramp"]), n))
+            delta = tuple(delta_sequence(float(c.get("delta", self.delta)),
+                                         float(c["delta_ramp"]), n))
         lam: float | tuple[float, ...] = float(c["lam"])
         if float(c["lam_ramp"]) > 0.0 and int(c["Nu"]) > 1:
-            lam = tuple(lam_sequence(float(lam), float(c["lam_ramp"]), int(c["Nu"])))
+            lam = tuple(lam_sequence(float(c["lam"]), float(c["lam_ramp"]), int(c["Nu"])))
         T = None  # the paper's (1 - τ z^-1)^n, built by GPCSettings itself
         if float(c["T2_r"]) > 0.0:
             T = tuple(float(x) for x in t_polynomial(float(c["tau"]), int(c["T_order"]),

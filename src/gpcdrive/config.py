@@ -18,6 +18,7 @@ from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from gpcdrive.control.pi_settings import PIFilters, PITuning, loop_delay_s
 from gpcdrive.cost import check_simulation
 from gpcdrive.design.gpc import GPCDesign, GPCSettings, Scaling, design_gpc
 from gpcdrive.errors import ConfigError, ParameterError
@@ -69,9 +70,14 @@ def _declared(*classes: Any) -> dict[str, Field]:
     return out
 
 
+RATED_SPEED_RAD_S = 151.8
+"""Rated speed of the assumed 5.5 kW 4-pole machine (1450 rpm): ``plant.speed_rated_rad_s``
+and the default per-unit speed base ``gpc.speed_base_rad_s`` (current base: ``i_max``)."""
+
 DECLARED: dict[str, Field] = _declared(
     TwoMassParams.kiel2010(), NonlinearTwoMass, GPCSettings, Scenario, FOCDrive,
-    InductionMachineParams.kiel_5p5kw())
+    InductionMachineParams.kiel_5p5kw(), PITuning, PIFilters,
+    Scaling.per_unit(RATED_SPEED_RAD_S, Scenario.i_max_A))
 """The keys declared by the dataclasses of the chain (one source of truth: type, unit, range,
 help text in the field metadata; defaults of the paper's point from the dataclass defaults or
 the named constructors ``TwoMassParams.kiel2010()``, ``InductionMachineParams.kiel_5p5kw()``)."""
@@ -88,8 +94,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
         **_pick("plant", "J_drive", "J_load", "c_T", "d_T", "k_T", "backlash_deg",
                 "friction_coulomb_drive_Nm", "friction_viscous_drive_Nms",
                 "friction_coulomb_load_Nm", "friction_viscous_load_Nms"),
-        "speed_rated_rad_s": pos(151.8, "rated motor speed for eq. (15) (5.5 kW 4-pole: "
-                                 "1450 rpm, assumed)", "rad/s"),
+        "speed_rated_rad_s": pos(RATED_SPEED_RAD_S, "rated motor speed for eq. (15) (5.5 kW "
+                                 "4-pole: 1450 rpm, assumed)", "rad/s"),
         "torque_rated_Nm": pos(36.2, "rated motor torque for eq. (15) (5.5 kW / 151.8 rad/s, "
                                "assumed)", "Nm"),
     },
@@ -102,13 +108,12 @@ SCHEMA: dict[str, dict[str, Field]] = {
                            "sample (default: 4 x plant.speed_rated_rad_s)", "rad/s",
                            optional=True),
     },
-    # [gpc]: GPCSettings; the scaling keys build its Scaling
+    # [gpc]: GPCSettings; the scaling keys build its Scaling (bases: Scaling.per_unit)
     "gpc": {
         **_pick("gpc", "Np", "Nu", "N1", "N2", "lam", "delta", "tau", "T_order", "T"),
         "scaling": _choice("si", "units the weights refer to: 'si' (rad/s, A) or 'pu'",
                            "si", "pu"),
-        "speed_base_rad_s": pos(151.8, "base speed for scaling = 'pu'", "rad/s"),
-        "current_base_A": pos(8.0, "base current for scaling = 'pu'", "A"),
+        **_pick("gpc", "speed_base_rad_s", "current_base_A"),  # Scaling.per_unit
     },
     # [sim]: Scenario; controller, drive and J_load_ratio choose and change the objects
     "sim": {
@@ -123,24 +128,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
                             "designed for the configured plant: model mismatch)"),
         **_pick("sim", "stable_tol_pct"),
     },
-    "pi": {
-        "tuning": _choice("bandwidth", "PI tuning on the rigid-body model k_T/(J_total s)",
-                          "bandwidth", "symmetric_optimum", "explicit"),
-        "bandwidth_hz": pos(10.0, "tuning = 'bandwidth': double closed-loop pole at "
-                            "-2 pi bandwidth_hz", "Hz", hi=1e6),
-        "a": Field("float", 2.0, "tuning = 'symmetric_optimum': a (crossover 1/(a T_sigma), "
-                   "T_i = a^2 T_sigma)", lo=1.0, lo_open=True, hi=1e6),
-        "kp": Field("float", None, "tuning = 'explicit': proportional gain", "A s/rad",
-                    lo=0.0, lo_open=True, optional=True),
-        "ki": Field("float", None, "tuning = 'explicit': integral gain", "A/rad", lo=0.0,
-                    optional=True),
-        "lowpass_hz": nonneg(0.0, "first-order low-pass on the speed feedback (0: off)", "Hz"),
-        "notch_hz": nonneg(0.0, "notch on the speed feedback, centre (0: off)", "Hz"),
-        "notch_width": pos(0.3, "notch: pole damping zeta_p (wider for larger)"),
-        "notch_depth": Field("float", 0.1, "notch: gain at the centre (zeta_z / zeta_p)",
-                             lo=0.0, hi=1.0, hi_open=True),
-        "prefilter_hz": nonneg(0.0, "first-order reference prefilter (0: off)", "Hz"),
-    },
+    # [pi]: PITuning (the rule) and PIFilters (control/pi_settings.py: no numba)
+    "pi": _pick("pi", "tuning", "bandwidth_hz", "a", "kp", "ki", "lowpass_hz", "notch_hz",
+                "notch_width", "notch_depth", "prefilter_hz"),
     "analysis": {
         "ratio_min": pos(0.5, "smallest J_load,real / J_load,nominal"),
         "ratio_max": pos(1.5, "largest J_load,real / J_load,nominal"),
@@ -622,13 +612,18 @@ class Config:
         >>> kp, ki
         (2.0, 30.0)
         """
-        from gpcdrive.control.pi import loop_delay_s, tune_pi  # noqa: PLC0415  (numba)
-
-        pc, s = self["pi"], self["sim"]
+        s = self["sim"]
         bw = s["current_bandwidth_hz"] if s["current_loop"] == "first_order" else None
         t_sigma = loop_delay_s(self.Ts, self["control"]["dead_time"], bw)
-        return tune_pi(self.plant(), pc["tuning"], t_sigma, a=pc["a"],
-                       bandwidth_hz=pc["bandwidth_hz"], kp=pc["kp"], ki=pc["ki"])
+        return self.pi_tuning().gains(self.plant(), t_sigma)
+
+    def pi_tuning(self) -> PITuning:
+        """:class:`~gpcdrive.control.pi_settings.PITuning` of ``[pi]``."""
+        return PITuning(**{k: self["pi"][k] for k in fields_of(PITuning)})
+
+    def pi_filters(self) -> PIFilters:
+        """:class:`~gpcdrive.control.pi_settings.PIFilters` of ``[pi]``."""
+        return PIFilters(**{k: self["pi"][k] for k in fields_of(PIFilters)})
 
     def pi_controller(self) -> PIController:  # lazy: numba
         """The PI baseline of ``[pi]`` (gains of :meth:`pi_gains`, filters, ±control.i_max).
@@ -638,12 +633,11 @@ class Config:
         >>> load().pi_controller().Ts == 1 / 3000
         True
         """
-        from gpcdrive.control.pi import PIController, PIFilters  # noqa: PLC0415  (numba)
+        from gpcdrive.control.pi import PIController  # noqa: PLC0415  (numba)
 
-        pc = self["pi"]
-        filters = PIFilters(**{k: pc[k] for k in PIFilters.__dataclass_fields__})
         kp, ki = self.pi_gains()
-        return PIController(kp, ki, self.Ts, u_max=self["control"]["i_max"], filters=filters)
+        return PIController(kp, ki, self.Ts, u_max=self["control"]["i_max"],
+                            filters=self.pi_filters())
 
     def controller(self, design: GPCDesign | None = None) -> GPCDesign | PIController:
         """The speed controller ``sim.controller`` of :meth:`design_config`: the GPC design

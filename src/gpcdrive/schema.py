@@ -246,6 +246,27 @@ def fields_of(cls: Any) -> dict[str, tuple[str, Field]]:
             for fl in dataclasses.fields(cls) if SPEC in fl.metadata}
 
 
+def check_param(cls: Any, name: str, value: Any, *, required: bool = False) -> Any:
+    """Validate one value against the :class:`Field` of field ``name`` of ``cls`` (the same
+    check and message as building ``cls``); ``required``: ``None`` is refused even if the
+    field is optional (an argument that must be set where it is used).
+
+    Examples
+    --------
+    >>> from gpcdrive.control.pi_settings import PITuning
+    >>> check_param(PITuning, "kp", 2)
+    2.0
+    >>> check_param(PITuning, "kp", 0.0)
+    Traceback (most recent call last):
+    ...
+    gpcdrive.errors.ParameterError: pi.kp = 0.0 is invalid: allowed a number > 0 (A s/rad)
+    """
+    f = spec_of(cls, name)
+    if required and f.optional:
+        f = dataclasses.replace(f, optional=False)
+    return check_value(f.key, to_config_value(value), f)
+
+
 def to_config_value(v: Any) -> Any:
     """A field value in configuration (TOML) form: tuples and arrays become lists
     (recursively), numpy scalars Python numbers."""

@@ -23,31 +23,35 @@ so the law becomes ``e(k) = w_f(k) - y_f(k)`` with the filtered signals; with ev
 the coefficient array keeps its two entries and the kernel runs exactly the unfiltered code
 (bit-identical results). :func:`pi_rst` gives the filtered law in RST form.
 
-Tuning (:func:`tune_pi`) on the rigid-body model ``k_T / (J_total s)`` with the small time
-constant ``T_sigma`` (loop delay):
-
-* ``symmetric_optimum``: ``k_p = J / (a k_T T_sigma)``, ``T_i = a² T_sigma``, crossover
-  ``1/(a T_sigma)``, phase margin ``atan(a) - atan(1/a)`` (a = 2: 36.9°).
-* ``bandwidth``: both closed-loop poles of the rigid-body loop at ``-ω_b``:
-  ``k_p = 2 J ω_b / k_T``, ``k_i = J ω_b² / k_T``.
-* ``explicit``: ``pi.kp``, ``pi.ki`` as given.
+The settings — the tuning rule (:class:`~gpcdrive.control.pi_settings.PITuning`,
+:func:`tune_pi` on the rigid-body model ``k_T / (J_total s)``) and :class:`PIFilters` — are
+declared in :mod:`gpcdrive.control.pi_settings` (no numba: the configuration derives its
+``[pi]`` keys from them) and re-exported here.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
 from gpcdrive import poly
 from gpcdrive.control import kernels as k
+from gpcdrive.control.pi_settings import (  # noqa: F401  (re-exported)
+    IDENTITY_BIQUAD,
+    TUNINGS,
+    PIFilters,
+    PITuning,
+    first_order_lowpass,
+    loop_delay_s,
+    notch_biquad,
+    tune_pi,
+)
 from gpcdrive.control.rst import _check_limits
 from gpcdrive.design.rst import RST
-from gpcdrive.errors import ParameterError
 from gpcdrive.plant.discrete import DiscreteModel
-from gpcdrive.plant.two_mass import TwoMassParams
+from gpcdrive.schema import check_param
 from gpcdrive.validate import check_positive
 
 # coefficient array: [k_p, k_i*Ts] (no filters), or with filters
@@ -61,101 +65,6 @@ PI_I = k.HEADER
 PI_E_PEND = k.HEADER + 1
 PI_BQ_STATE = k.HEADER + 2
 PI_STATE_SIZE = k.HEADER + 2 + 4 * PI_NBQ
-
-IDENTITY_BIQUAD = (1.0, 0.0, 0.0, 0.0, 0.0)
-
-
-@dataclass(frozen=True)
-class PIFilters:
-    """Filters of the PI law; a value of 0 switches a filter off (the default: all off).
-
-    Parameters
-    ----------
-    lowpass_hz : float
-        Corner of the first-order low-pass on the speed feedback (Hz); discretised with the
-        matched pole ``a = exp(-2π f Ts)``: ``y_f(k) = a y_f(k-1) + (1 - a) y(k)``.
-    notch_hz : float
-        Centre of the notch on the speed feedback (Hz): ``(s² + 2 ζ_z ω s + ω²) /
-        (s² + 2 ζ_p ω s + ω²)``, Tustin with pre-warping at ω (exact centre frequency).
-    notch_width : float
-        ζ_p of the notch (> 0; larger: wider).
-    notch_depth : float
-        ζ_z / ζ_p in [0, 1): the notch's gain at its centre (0: infinitely deep).
-    prefilter_hz : float
-        Corner of the first-order reference prefilter (Hz), matched pole like the low-pass.
-
-    Example
-    -------
-    >>> PIFilters(lowpass_hz=200.0).active
-    True
-    """
-
-    lowpass_hz: float = 0.0
-    notch_hz: float = 0.0
-    notch_width: float = 0.3
-    notch_depth: float = 0.1
-    prefilter_hz: float = 0.0
-
-    def __post_init__(self) -> None:
-        for name in ("lowpass_hz", "notch_hz", "prefilter_hz"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0.0):
-                raise ParameterError(f"pi.{name}", v, "a number >= 0 (Hz; 0: off)")
-            object.__setattr__(self, name, float(v))
-        check_positive("pi.notch_width", self.notch_width)
-        d = self.notch_depth
-        if not (isinstance(d, int | float) and math.isfinite(d) and 0.0 <= d < 1.0):
-            raise ParameterError("pi.notch_depth", d, "a number in [0, 1)")
-
-    @property
-    def active(self) -> bool:
-        """Any filter on."""
-        return self.lowpass_hz > 0.0 or self.notch_hz > 0.0 or self.prefilter_hz > 0.0
-
-    def check_nyquist(self, Ts: float) -> None:
-        """Raise :class:`ParameterError` if a corner is not below the Nyquist frequency."""
-        f_nyq = 0.5 / Ts
-        for name in ("lowpass_hz", "notch_hz", "prefilter_hz"):
-            v = getattr(self, name)
-            if v >= f_nyq:
-                raise ParameterError(f"pi.{name}", v, f"a number < Nyquist = {f_nyq:g} Hz "
-                                     "(0: off)")
-
-    def biquads(self, Ts: float) -> tuple[tuple[float, ...], tuple[float, ...],
-                                          tuple[float, ...]]:
-        """``(low-pass, notch, prefilter)`` as biquads ``(b0, b1, b2, a1, a2)`` of
-        ``(b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2)``; identity where off."""
-        self.check_nyquist(Ts)
-        return (first_order_lowpass(self.lowpass_hz, Ts),
-                notch_biquad(self.notch_hz, self.notch_width, self.notch_depth, Ts),
-                first_order_lowpass(self.prefilter_hz, Ts))
-
-
-def first_order_lowpass(f_hz: float, Ts: float) -> tuple[float, ...]:
-    """Matched-pole first-order low-pass of unit DC gain as a biquad (identity for f = 0)."""
-    if f_hz <= 0.0:
-        return IDENTITY_BIQUAD
-    a = math.exp(-2.0 * math.pi * f_hz * Ts)
-    return (1.0 - a, 0.0, 0.0, -a, 0.0)
-
-
-def notch_biquad(f_hz: float, zeta_p: float, depth: float, Ts: float) -> tuple[float, ...]:
-    """Notch ``(s² + 2 depth·ζ_p ω s + ω²)/(s² + 2 ζ_p ω s + ω²)``, Tustin pre-warped at ω
-    (unit DC and Nyquist gain, gain ``depth`` at f); identity for f = 0."""
-    if f_hz <= 0.0:
-        return IDENTITY_BIQUAD
-    w = 2.0 * math.pi * f_hz
-    c = w / math.tan(0.5 * w * Ts)  # pre-warped bilinear constant 2/Ts'
-    zz, zp = depth * zeta_p, zeta_p
-    w2, c2 = w * w, c * c
-    a0 = c2 + 2.0 * zp * w * c + w2
-    b0 = (c2 + 2.0 * zz * w * c + w2) / a0
-    b1 = 2.0 * (w2 - c2) / a0
-    b2 = (c2 - 2.0 * zz * w * c + w2) / a0
-    a1 = b1
-    a2 = (c2 - 2.0 * zp * w * c + w2) / a0
-    return (b0, b1, b2, a1, a2)
-
 
 def pi_pack(kp: float, ki: float, Ts: float, filters: PIFilters | None = None) -> np.ndarray:
     """Coefficient array of the PI kernel: gains k_p (A per rad/s), k_i (A per rad), and the
@@ -231,39 +140,6 @@ def pi_step(coef: np.ndarray, state: np.ndarray, y: float, w: float) -> float:
     u = k.clip(pi_compute(coef, state, y, w), state[k.U_LO], state[k.U_HI])
     pi_update(coef, state, u)
     return u
-
-
-# ---- tuning ---------------------------------------------------------------------------------
-
-
-def loop_delay_s(Ts: float, dead_time: int, current_bandwidth_hz: float | None = None) -> float:
-    """Small time constant T_sigma (s): ZOH half sample + d samples dead time (+ current lag)."""
-    t = (dead_time + 0.5) * Ts
-    if current_bandwidth_hz is not None:
-        t += 1.0 / (2.0 * math.pi * current_bandwidth_hz)
-    return t
-
-
-def tune_pi(plant: TwoMassParams, method: str, T_sigma_s: float, a: float = 2.0,
-            bandwidth_hz: float = 5.0, kp: float | None = None,
-            ki: float | None = None) -> tuple[float, float]:
-    """PI gains ``(k_p [A s/rad], k_i [A/rad])`` on the rigid-body model k_T/(J_total s)."""
-    J, kT = plant.J_total, plant.k_T
-    if method == "symmetric_optimum":
-        if not (math.isfinite(a) and a > 1.0):
-            raise ParameterError("pi.a", a, "a number > 1")
-        Ts_ = check_positive("T_sigma", T_sigma_s)
-        kp_ = J / (a * kT * Ts_)
-        return kp_, kp_ / (a * a * Ts_)
-    if method == "bandwidth":
-        wb = 2.0 * math.pi * check_positive("pi.bandwidth_hz", bandwidth_hz)
-        return 2.0 * J * wb / kT, J * wb * wb / kT
-    if method == "explicit":
-        if kp is None or ki is None:
-            raise ParameterError("pi.kp, pi.ki", (kp, ki),
-                                 "both set (numbers >= 0, kp > 0) for pi.tuning = 'explicit'")
-        return check_positive("pi.kp", kp), float(ki)
-    raise ParameterError("pi.tuning", method, "'symmetric_optimum', 'bandwidth' or 'explicit'")
 
 
 def _bq_polys(q: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
@@ -352,10 +228,8 @@ class PIController:
     def __init__(self, kp: float, ki: float, Ts: float, u_max: float = 8.0,
                  u_min: float | None = None, y0: float = 0.0, u0: float = 0.0,
                  filters: PIFilters | None = None) -> None:
-        self.kp = check_positive("pi.kp", kp)
-        if not (math.isfinite(ki) and ki >= 0.0):
-            raise ParameterError("pi.ki", ki, "a finite number >= 0 (A/rad)")
-        self.ki = float(ki)
+        self.kp = check_param(PITuning, "kp", kp, required=True)
+        self.ki = check_param(PITuning, "ki", ki, required=True)
         self.Ts = check_positive("Ts", Ts)
         self.filters = PIFilters() if filters is None else filters
         self.coef = pi_pack(self.kp, self.ki, self.Ts, self.filters)

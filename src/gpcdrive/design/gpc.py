@@ -18,7 +18,6 @@ convolutions of ``n`` dot products of length Np — O(Np·n) work. For ``N_u > 1
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -30,27 +29,48 @@ from gpcdrive import poly
 from gpcdrive.design.rst import RST
 from gpcdrive.errors import ParameterError, UnstableDesignWarning
 from gpcdrive.plant.discrete import DiscreteModel
-from gpcdrive.schema import check_fields, param
-from gpcdrive.validate import check_int, check_positive
+from gpcdrive.schema import check_fields, check_param, param, spec_of, to_config_value
 
 MAX_HORIZON = 1_000_000
 
 
+def _key(name: str) -> str:
+    """The configuration key of field ``name`` of :class:`GPCSettings` (``gpc.<key>``)."""
+    return spec_of(GPCSettings, name).key
+
+
 def t_filter(tau: float, order: int) -> np.ndarray:
-    """The T-filter of eq. (19): ``(1 - τ z^-1)^n`` with ``0 <= τ < 1``, ``n >= 0``."""
-    t = float(tau) if not isinstance(tau, bool) else math.nan
-    if not (math.isfinite(t) and 0.0 <= t < 1.0):
-        raise ParameterError("gpc.tau", tau, "a number in [0, 1)")
-    n = check_int("gpc.T_order", order, 0, 20)
+    """The T-filter of eq. (19): ``(1 - τ z^-1)^n``; ``τ`` and ``n`` are checked against
+    the declarations of ``GPCSettings.tau`` and ``GPCSettings.T_order`` (``gpc.tau``,
+    ``gpc.T_order``).
+
+    Parameters
+    ----------
+    tau : float
+        Filter pole τ, ``0 <= τ < 1``.
+    order : int
+        Filter order n (``gpc.T_order``).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``T(z^-1)``, ascending powers of z^-1, monic.
+
+    Examples
+    --------
+    >>> t_filter(0.5, 2).tolist()
+    [1.0, -1.0, 0.25]
+    """
+    t = check_param(GPCSettings, "tau", tau)
+    n = check_param(GPCSettings, "T_order", order)
     return poly.mul(*([[1.0, -t]] * n)) if n else np.array([1.0])
 
 
 def _check_T(T: ArrayLike) -> np.ndarray:
-    try:
-        Tp = poly.as_poly(T)
-    except (TypeError, ValueError):
-        raise ParameterError("gpc.T", T, "a monic stable polynomial [1, t1, ...]") from None
-    if not np.all(np.isfinite(Tp)) or Tp[0] != 1.0:
+    """Monic and stable: the rules of ``gpc.T`` its declaration (a list of numbers) cannot
+    state."""
+    Tp = poly.as_poly(T)
+    if Tp[0] != 1.0:
         raise ParameterError("gpc.T", list(map(float, Tp)), "a monic polynomial (T[0] = 1)")
     r = poly.roots_z(Tp)
     if r.size and np.max(np.abs(r)) >= 1.0:
@@ -60,23 +80,16 @@ def _check_T(T: ArrayLike) -> np.ndarray:
     return Tp
 
 
-def _weights(field_name: str, value: ArrayLike, n: int, strict: bool) -> np.ndarray:
-    """A weight sequence of length ``n`` from a scalar or a sequence."""
-    try:
-        w = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(field_name, value, "a number or a list of numbers") from None
-    lo = "> 0" if strict else ">= 0 (at least one > 0)"
+def _weights(name: str, value: float | tuple[float, ...], n: int, what: str) -> np.ndarray:
+    """A weight sequence of length ``n`` from a validated scalar or sequence (the values'
+    ranges are checked by ``GPCSettings``; the length depends on the model's dead time)."""
+    w = np.asarray(value, dtype=float)
     if w.ndim == 0:
-        if not (np.isfinite(w) and w > 0):
-            raise ParameterError(field_name, float(w), "a finite number > 0")
         return np.full(n, float(w))
-    if w.ndim != 1 or w.size != n:
-        raise ParameterError(field_name, value, f"a number or a list of {n} numbers {lo}")
-    ok = np.all(np.isfinite(w)) and (np.all(w > 0) if strict else (np.all(w >= 0) and w.any()))
-    if not ok:
-        raise ParameterError(field_name, w.tolist(), f"finite numbers {lo}")
-    return w.astype(float)
+    if w.size != n:
+        key = _key(name)
+        raise ParameterError(key, list(value), f"a number or a list of {n} numbers ({what})")
+    return w
 
 
 @dataclass(frozen=True)
@@ -88,12 +101,13 @@ class Scaling:
     (K, R, S, reference gain) is always returned in SI units.
     """
 
-    y_base: float = 1.0
-    u_base: float = 1.0
+    y_base: float = param(1.0, "float", "base speed for scaling = 'pu'", "rad/s",
+                          key="gpc.speed_base_rad_s", lo=0.0, lo_open=True)
+    u_base: float = param(1.0, "float", "base current for scaling = 'pu'", "A",
+                          key="gpc.current_base_A", lo=0.0, lo_open=True)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "y_base", check_positive("gpc.y_base", self.y_base))
-        object.__setattr__(self, "u_base", check_positive("gpc.u_base", self.u_base))
+        check_fields(self)
 
     @classmethod
     def per_unit(cls, speed_base_rad_s: float, current_base_A: float) -> Scaling:
@@ -154,23 +168,24 @@ class GPCSettings:
     scaling: Scaling = field(default_factory=Scaling)
 
     def __post_init__(self) -> None:
-        # static ranges from the field declarations; lam/delta (length-dependent), tau and
-        # T_order (only used without an explicit T) are checked where they are used
-        check_fields(self, only=("N_p", "N_u"))
-        if self.N1 is not None:
-            object.__setattr__(self, "N1", check_int("gpc.N1", self.N1, 1, self.N_p))
+        check_fields(self)  # every field against its declaration (type, range)
+        # rules across fields or values that one key's declaration cannot state, in the
+        # same message format naming the key (the lengths of lam and delta depend on the
+        # model's dead time: checked by design_gpc)
+        if self.N1 is not None and self.N1 > self.N_p:
+            raise ParameterError("gpc.N1", self.N1,
+                                 f"an integer in [1, gpc.Np = {self.N_p}] (samples)")
         if self.N2 is not None:
-            lo = self.N1 if self.N1 is not None else 1
-            object.__setattr__(self, "N2", check_int("gpc.N2", self.N2, lo, self.N_p))
-        if self.T is None:
-            Tp = t_filter(self.tau, self.T_order)
-        else:
-            Tp = _check_T(self.T)
+            lo = "1" if self.N1 is None else f"gpc.N1 = {self.N1}"
+            if not (self.N1 or 1) <= self.N2 <= self.N_p:
+                raise ParameterError("gpc.N2", self.N2,
+                                     f"an integer in [{lo}, gpc.Np = {self.N_p}] (samples)")
+        if not np.any(np.asarray(self.delta) > 0.0):
+            raise ParameterError("gpc.delta", to_config_value(self.delta),
+                                 "a number > 0, or a list of numbers >= 0 with at least one "
+                                 "> 0")
+        Tp = t_filter(self.tau, self.T_order) if self.T is None else _check_T(self.T)
         object.__setattr__(self, "T", tuple(float(c) for c in Tp))
-        for name in ("lam", "delta"):
-            v = getattr(self, name)
-            if np.ndim(v):
-                object.__setattr__(self, name, tuple(float(c) for c in np.asarray(v, float)))
 
     def horizons(self, d: int) -> tuple[int, int]:
         """``(N1, N2)`` for a model with dead time ``d``, validated."""
@@ -344,8 +359,8 @@ def design_gpc(model: DiscreteModel, settings: GPCSettings | None = None, *,
     s = settings if settings is not None else GPCSettings()
     N1, N2 = s.horizons(model.d)
     N = N2 - N1 + 1
-    delta = _weights("gpc.delta", s.delta, N, strict=False)
-    lam = _weights("gpc.lam", s.lam, s.N_u, strict=True)
+    delta = _weights("delta", s.delta, N, f"j = N1..N2 = {N1}..{N2}")
+    lam = _weights("lam", s.lam, s.N_u, f"j = 1..Nu = {s.N_u}")
     T = np.asarray(s.T, dtype=float)
     scaled = model.scaled(s.scaling.y_base, s.scaling.u_base)
     ser = _Series.of(scaled, T, N2)

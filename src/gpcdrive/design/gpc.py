@@ -88,7 +88,7 @@ def _weights(name: str, value: float | tuple[float, ...], n: int, what: str) -> 
         return np.full(n, float(w))
     if w.size != n:
         key = _key(name)
-        raise ParameterError(key, list(value), f"a number or a list of {n} numbers ({what})")
+        raise ParameterError(key, w.tolist(), f"a number or a list of {n} numbers ({what})")
     return w
 
 

@@ -46,6 +46,12 @@ class ParameterError(GpcdriveError, ValueError):
         The offending value (shown with ``repr``).
     allowed : str
         The allowed range in words, e.g. ``"integer in [1, 5000]"``.
+
+    Examples
+    --------
+    >>> e = ParameterError("gpc.Np", 0, "integer in [1, 5000]")
+    >>> isinstance(e, ValueError), str(e)
+    (True, 'gpc.Np = 0 is invalid: allowed integer in [1, 5000]')
     """
 
     def __init__(self, field: str, value: object, allowed: str) -> None:
@@ -57,7 +63,22 @@ class ParameterError(GpcdriveError, ValueError):
 
 
 class ConfigError(GpcdriveError, ValueError):
-    """A configuration file or override cannot be read or does not fit the schema."""
+    """A configuration file or override cannot be read or does not fit the schema.
+
+    Parameters
+    ----------
+    *args : object
+        The message (one line, naming the key or file), as for :class:`ValueError`.
+
+    Examples
+    --------
+    >>> from gpcdrive import config
+    >>> try:
+    ...     config.load(overrides=["gpc.no_such_key=1"])
+    ... except ConfigError as e:
+    ...     print(type(e).__name__, isinstance(e, ValueError))
+    ConfigError True
+    """
 
 
 class InputFileError(ConfigError):
@@ -109,4 +130,24 @@ class TimebaseError(GpcdriveError, ValueError):
 
 
 class UnstableDesignWarning(UserWarning):
-    """The nominal closed loop of a design is unstable."""
+    """The nominal closed loop of a design is unstable.
+
+    Issued by :func:`gpcdrive.design.gpc.design_gpc` (``warn_unstable=True``) with the
+    largest closed-loop pole magnitude in the message.
+
+    Parameters
+    ----------
+    *args : object
+        The message, as for :class:`UserWarning`.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> with warnings.catch_warnings():
+    ...     warnings.simplefilter("error", UnstableDesignWarning)
+    ...     try:
+    ...         warnings.warn("max |z| = 1.2", UnstableDesignWarning, stacklevel=2)
+    ...     except UnstableDesignWarning as w:
+    ...         print(w)
+    max |z| = 1.2
+    """

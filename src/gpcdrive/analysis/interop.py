@@ -65,6 +65,24 @@ def to_control(obj: TwoMassParams | DiscreteModel | RST | GPCDesign) -> control.
     A :class:`TwoMassParams` gives the continuous tf (``dt = 0``); a :class:`DiscreteModel` its
     ``.to_control()`` (``dt = Ts``); an :class:`RST` or :class:`GPCDesign` the 1×2 controller
     ``[gT/(RΔ), -S/(RΔ)]`` from ``[w, y]`` to ``u`` (``dt = Ts``).
+
+    Parameters
+    ----------
+    obj : TwoMassParams, DiscreteModel, RST or GPCDesign
+        What to convert.
+
+    Returns
+    -------
+    control.TransferFunction
+        Continuous (``dt = 0``) for a plant, discrete (``dt = Ts``) otherwise.
+
+    Examples
+    --------
+    >>> import gpcdrive as g
+    >>> p = g.TwoMassParams.kiel2010()
+    >>> m = g.discretize(p, 1 / 3000, 1)
+    >>> to_control(p).dt, to_control(m).dt == 1 / 3000
+    (0, True)
     """
     if isinstance(obj, TwoMassParams):
         num, den = obj.tf_coefficients()

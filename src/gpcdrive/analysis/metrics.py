@@ -209,8 +209,8 @@ def run_metrics(result: Any, stable_tol_pct: float = 10.0) -> dict[str, Any]:
         ``worst_*`` figures, the run verdict, ``steps`` (one dict per step), the first step's
         figures under their 0.1 names, and run-wide peaks.
 
-    Example
-    -------
+    Examples
+    --------
     >>> import gpcdrive.config as cfg
     >>> c = cfg.load(overrides=["sim.t_end=1.2", "sim.steps=[[0.01, 41.0]]"])
     >>> m = run_metrics(c.simulate())

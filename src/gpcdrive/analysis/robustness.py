@@ -284,7 +284,33 @@ def parameter_sweep(design: GPCDesign | RST, plant: TwoMassParams, param: str,
 
 def load_ratio_sweep(design: GPCDesign | RST, plant: TwoMassParams,
                      ratios: np.ndarray | list[float], **kw: int) -> RobustnessResult:
-    """:func:`parameter_sweep` over ``J_load,real / J_load,nominal`` (paper Fig. 6)."""
+    """:func:`parameter_sweep` over ``J_load,real / J_load,nominal`` (paper Fig. 6).
+
+    Parameters
+    ----------
+    design : GPCDesign or RST
+        The fixed controller, designed for the nominal ``plant``.
+    plant : TwoMassParams
+        The nominal plant.
+    ratios : array_like
+        Real-to-nominal load-inertia ratios.
+    **kw : int
+        ``n_critical``, ``n_freq`` of :func:`parameter_sweep`.
+
+    Returns
+    -------
+    RobustnessResult
+        Closed-loop poles, max |z|, stability and margins per ratio.
+
+    Examples
+    --------
+    >>> import gpcdrive as g
+    >>> p = g.TwoMassParams.kiel2010()
+    >>> d = g.design_gpc(g.discretize(p, 1 / 3000, 1), g.GPCSettings(N_p=150))
+    >>> r = load_ratio_sweep(d, p, [0.5, 1.0, 2.0])
+    >>> r.stable.tolist(), bool(r.max_pole_magnitude[1] == d.rst.max_pole_magnitude())
+    ([True, True, True], True)
+    """
     return parameter_sweep(design, plant, "J_load", ratios, **kw)
 
 
@@ -306,6 +332,37 @@ def stability_boundary(design: GPCDesign | RST, plant: TwoMassParams, lo: float,
     end is returned. If no instability is found the end of the range is returned (so a result
     equal to ``lo``/``hi`` means "stable up to the end of the range"). Returns ``(nan, nan)``
     if the nominal loop is unstable. For the dead time use :func:`max_stable_dead_time`.
+
+    Parameters
+    ----------
+    design : GPCDesign or RST
+        The fixed controller, designed for the nominal ``plant``.
+    plant : TwoMassParams
+        The nominal plant.
+    lo, hi : float
+        The search range of the ratio, ``0 < lo <= 1 <= hi``.
+    param : str
+        The varied parameter (a ratio parameter such as ``"J_load"`` or ``"c_T"``).
+    n_scan : int
+        Geometric scan steps from 1 to each end.
+    rtol : float
+        Relative width of the final bracket.
+
+    Returns
+    -------
+    tuple of float
+        ``(min_stable_ratio, max_stable_ratio)``.
+
+    Examples
+    --------
+    >>> import gpcdrive as g
+    >>> p = g.TwoMassParams.kiel2010()
+    >>> d = g.design_gpc(g.discretize(p, 1 / 3000, 1), g.GPCSettings(N_p=150))
+    >>> lo, hi = stability_boundary(d, p, 0.1, 10.0)
+    >>> 0.1 <= lo < 1.0 <= hi <= 10.0
+    True
+    >>> bool(load_ratio_sweep(d, p, [lo * 0.99]).stable[0])  # just beyond: unstable
+    False
     """
     if _check_param(param) == "dead_time":
         raise ParameterError("param", param, "a ratio parameter: " + ", ".join(RATIO_PARAMS))

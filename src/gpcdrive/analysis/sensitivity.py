@@ -232,6 +232,22 @@ def sensitivities(rst: RST, plant: DiscreteModel | None = None, n_freq: int = 20
         Number of grid points (logarithmic, up to Nyquist inclusive).
     f_min_hz : float, optional
         Lowest grid frequency (Hz), default Nyquist/10^4.
+
+    Returns
+    -------
+    SensitivityResult
+        The frequency grid and the responses ``S_un``, ``S_yn``, ``S``, ``CS``, ... on it.
+
+    Examples
+    --------
+    With integral action the sensitivity S vanishes at low frequency:
+
+    >>> import gpcdrive as g
+    >>> d = g.design_gpc(g.discretize(g.TwoMassParams.kiel2010(), 1 / 3000, 1),
+    ...                  g.GPCSettings(N_p=150))
+    >>> s = sensitivities(d.rst, n_freq=200)
+    >>> s.f_hz.size, bool(s.magnitude_db("S")[0] < -40.0)
+    (200, True)
     """
     p = rst.model if plant is None else plant
     rst.model.check_timebase(p.Ts)

@@ -28,8 +28,8 @@ def divergence_time_s(max_pole_magnitude: float, Ts: float) -> float:
     """Time (s) in which the slowest-decaying (or fastest-growing) mode changes by a factor e:
     ``Ts / |ln max|z||`` (inf for |z| = 1).
 
-    Example
-    -------
+    Examples
+    --------
     >>> round(divergence_time_s(1.000056, 1 / 3000), 2)
     5.95
     """
@@ -69,8 +69,8 @@ def stability_verdict(max_pole_magnitude: float | None, simulation_stable: bool,
         ``stable`` (the conjunction), ``linear_stable`` (bool or None),
         ``simulation_stable``, ``max_pole_magnitude`` and ``stability_reason`` (words).
 
-    Example
-    -------
+    Examples
+    --------
     >>> v = stability_verdict(1.000056, True, 1 / 3000, 2.0)
     >>> v["stable"], v["linear_stable"], v["simulation_stable"]
     (False, False, True)
@@ -119,8 +119,8 @@ def settling_text(settling_time_s: float | None, window_s: float | None) -> str:
     """Words for a settling time: ``"12.3 ms"``, ``"0.412 s"`` or ``"not settled within 0.98 s"``
     (``"—"`` for a step of size zero, where no settling time is defined).
 
-    Example
-    -------
+    Examples
+    --------
     >>> settling_text(None, 0.3), settling_text(0.0123, 1.0)
     ('not settled within 0.3 s', '12.3 ms')
     """

@@ -471,8 +471,8 @@ def generate_c(design: GPCDesign | RST, *, prefix: str = "gpc", real: str = "dou
     CCode
         Header and source text.
 
-    Example
-    -------
+    Examples
+    --------
     >>> import gpcdrive as g
     >>> d = g.design_gpc(g.discretize(g.TwoMassParams.kiel2010(), 1 / 3000, 1),
     ...                  g.GPCSettings(N_p=150))

@@ -223,6 +223,14 @@ class PIController:
         Initial steady state: speed (rad/s) and output (A).
     filters : PIFilters, optional
         Feedback low-pass / notch and reference prefilter (default: none).
+
+    Examples
+    --------
+    >>> c = PIController(kp=0.5, ki=10.0, Ts=1 / 3000, u_max=8.0, y0=40.0)
+    >>> c.step(40.0, 40.0)  # in the steady state: no action
+    0.0
+    >>> c.step(40.0, 1e3)   # a huge error: limited to u_max
+    8.0
     """
 
     def __init__(self, kp: float, ki: float, Ts: float, u_max: float = 8.0,

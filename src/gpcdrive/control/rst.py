@@ -66,8 +66,8 @@ def inverse_T_l1(T: np.ndarray) -> float:
     float
         Σ |h_i| of the impulse response h of 1/T (truncated where ρ^n < e^-60).
 
-    Example
-    -------
+    Examples
+    --------
     >>> round(inverse_T_l1(np.array([1.0, -0.5])), 12)   # Σ 0.5^i
     2.0
     """
@@ -105,8 +105,8 @@ def state_bound(rst: RST, y_max: float, u_abs_max: float) -> float:
     float
         The bound on |v| (A).
 
-    Example
-    -------
+    Examples
+    --------
     >>> import gpcdrive as g
     >>> d = g.design_gpc(g.discretize(g.TwoMassParams.kiel2010(), 1 / 3000, 1),
     ...                  g.GPCSettings(N_p=150))
@@ -247,8 +247,8 @@ class RSTController(_Runtime):
         like a fault. Default :data:`Y_MAX_DEFAULT` (1e4 rad/s); ``Config`` users get
         ``control.w_max_rad_s`` (default 4 × ``plant.speed_rated_rad_s``).
 
-    Example
-    -------
+    Examples
+    --------
     >>> import gpcdrive as g
     >>> d = g.design_gpc(g.discretize(g.TwoMassParams.kiel2010(), 1 / 3000, 1),
     ...                  g.GPCSettings(N_p=150))
@@ -298,7 +298,31 @@ class RSTController(_Runtime):
 class TimeDomainGPC(_Runtime):
     """The paper's literal law (eq. 10) with the limitation network (eq. 11); O(N_p) per period.
 
-    Same parameters and interface as :class:`RSTController`.
+    Same interface as :class:`RSTController`; the RST form is the same law, so both give the
+    same outputs up to rounding (amplified by the law's conditioning: ~1e-9 A here).
+
+    Parameters
+    ----------
+    design : GPCDesign
+        The designed controller (its gain vector K and free-response terms).
+    u_max : float
+        Output limit i_sq,max (A); the output is limited to [u_min, u_max].
+    u_min : float, optional
+        Lower limit (default ``-u_max``).
+    y0, u0 : float
+        Initial steady state: speed (rad/s) and output (A).
+    y_max : float
+        Plausibility bound on |y| and |w| (rad/s), as for :class:`RSTController`.
+
+    Examples
+    --------
+    >>> import gpcdrive as g
+    >>> d = g.design_gpc(g.discretize(g.TwoMassParams.kiel2010(), 1 / 3000, 1),
+    ...                  g.GPCSettings(N_p=150))
+    >>> lit, rst = TimeDomainGPC(d, y0=40.0), RSTController(d, y0=40.0)
+    >>> u = [(lit.step(y, 41.0), rst.step(y, 41.0)) for y in (40.0, 40.01, 40.05, 40.1)]
+    >>> max(abs(a - b) for a, b in u) < 1e-6
+    True
     """
 
     def __init__(self, design: GPCDesign, u_max: float = 8.0, u_min: float | None = None,

@@ -99,6 +99,18 @@ class Scaling:
     ``Scaling()`` (SI, both bases 1) is the default: δ multiplies (rad/s)² and λ multiplies A².
     ``Scaling.per_unit(speed_base, current_base)`` designs in per-unit. The designed controller
     (K, R, S, reference gain) is always returned in SI units.
+
+    Parameters
+    ----------
+    y_base : float
+        Base speed (rad/s), > 0 (``gpc.speed_base_rad_s``).
+    u_base : float
+        Base current (A), > 0 (``gpc.current_base_A``).
+
+    Examples
+    --------
+    >>> Scaling(), Scaling.per_unit(100.0, 10.0)
+    (Scaling(y_base=1.0, u_base=1.0), Scaling(y_base=100.0, u_base=10.0))
     """
 
     y_base: float = param(1.0, "float", "base speed for scaling = 'pu'", "rad/s",
@@ -142,6 +154,12 @@ class GPCSettings:
         Cost horizons; default ``N1 = max(d, 1)`` (eq. 12), ``N2 = N_p`` (eq. 13).
     scaling : Scaling
         Signal scaling the weights refer to (default SI).
+
+    Examples
+    --------
+    >>> s = GPCSettings(N_p=150)
+    >>> s.N_p, s.N_u, s.horizons(1)  # N1 = max(d, 1), N2 = N_p
+    (150, 1, (1, 150))
     """
 
     N_p: int = param(600, "int", "prediction horizon N_p", "samples", key="gpc.Np", lo=1,
@@ -232,6 +250,13 @@ class GPCDesign:
         ``Σ K_j F_j``: the polynomial multiplying y in the RST form (SI).
     Gamma : ndarray
         ``Σ K_j Γ_j``: the polynomial multiplying Δu_f(t-1) in the free response.
+
+    Examples
+    --------
+    >>> from gpcdrive import TwoMassParams, discretize
+    >>> d = design_gpc(discretize(TwoMassParams.kiel2010(), 1 / 3000, 1), GPCSettings(N_p=150))
+    >>> d.K.shape == (d.N2 - d.N1 + 1,), d.g.size == d.N2
+    (True, True)
     """
 
     model: DiscreteModel
@@ -355,6 +380,27 @@ def design_gpc(model: DiscreteModel, settings: GPCSettings | None = None, *,
     """Design the GPC of eq. (10) for ``model`` and compute its exact RST form.
 
     Warns with :class:`UnstableDesignWarning` when the nominal closed loop is unstable.
+
+    Parameters
+    ----------
+    model : DiscreteModel
+        The design model (SI units).
+    settings : GPCSettings, optional
+        Tuning parameters (default: the paper's, ``GPCSettings()``).
+    warn_unstable : bool
+        Warn when the nominal closed loop is unstable.
+
+    Returns
+    -------
+    GPCDesign
+        The gain vector K, the free-response terms and the exact RST form ``.rst``.
+
+    Examples
+    --------
+    >>> from gpcdrive import TwoMassParams, discretize
+    >>> d = design_gpc(discretize(TwoMassParams.kiel2010(), 1 / 3000, 1), GPCSettings(N_p=150))
+    >>> d.rst.stable, bool(d.rst.max_pole_magnitude() < 1.0)
+    (True, True)
     """
     s = settings if settings is not None else GPCSettings()
     N1, N2 = s.horizons(model.d)

@@ -44,6 +44,15 @@ class RST:
         g = ΣK_j (A per rad/s).
     model : DiscreteModel
         The nominal design model; defines ``Ts``.
+
+    Examples
+    --------
+    >>> import gpcdrive as g
+    >>> d = g.design_gpc(g.discretize(g.TwoMassParams.kiel2010(), 1 / 3000, 1),
+    ...                  g.GPCSettings(N_p=150))
+    >>> r = d.rst
+    >>> float(r.R[0]), float(r.T[0]), r.stable, r.Ts == 1 / 3000
+    (1.0, 1.0, True, True)
     """
 
     R: np.ndarray

@@ -42,6 +42,12 @@ class DiscreteModel:
         Dead time (samples).
     Ts : float
         Sampling time (s), always > 0.
+
+    Examples
+    --------
+    >>> m = DiscreteModel(A=np.array([1.0, -0.5]), B=np.array([0.5]), d=0, Ts=0.001)
+    >>> m.step_response(3).tolist()  # y(t) = 0.5 y(t-1) + 0.5 u(t-1)
+    [0.0, 0.5, 0.75]
     """
 
     A: np.ndarray
@@ -95,7 +101,13 @@ class DiscreteModel:
         return poly.series(self.num, poly.mul(self.A, poly.DELTA), n)
 
     def to_control(self) -> Any:  # control.TransferFunction (python-control is untyped)
-        """python-control ``TransferFunction`` with ``dt = Ts`` (positive powers of z)."""
+        """python-control ``TransferFunction`` with ``dt = Ts`` (positive powers of z).
+
+        Returns
+        -------
+        control.TransferFunction
+            ``z^-(d+1) B / A`` as a ratio of polynomials in z.
+        """
         import control  # python-control is a dependency; imported lazily: it is slow to load
 
         num, den = self.num, self.A
@@ -115,8 +127,8 @@ def check_sampling(plant: TwoMassParams, Ts: float) -> None:
     """Refuse plant/sampling combinations whose sampled model is not representable in double
     precision, naming the config keys and their values (raises :class:`ParameterError`).
 
-    Example
-    -------
+    Examples
+    --------
     >>> check_sampling(TwoMassParams.kiel2010(), 1 / 3000)   # fine: |s|·Ts = 0.08
     """
     keys = (f"plant.J_drive = {plant.J_drive:g}, plant.J_load = {plant.J_load:g}, "
@@ -146,6 +158,31 @@ def discretize(plant: TwoMassParams, Ts: float, d: int = 1) -> DiscreteModel:
     A(z^-1) is built from the exact z-plane poles ``exp(s_i Ts)`` of the continuous system
     (so the integrator pole sits exactly at z = 1); B(z^-1) follows from the Markov parameters
     ``C Φ^(k-1) Γ`` of the matrix-exponential ZOH, ``z^-1 B = A · H``.
+
+    Parameters
+    ----------
+    plant : TwoMassParams
+        The continuous two-mass plant (input: q-current reference in A, output: motor speed
+        in rad/s).
+    Ts : float
+        Sampling time (s), > 0.
+    d : int
+        Dead time in samples (>= 0), on top of the one-sample delay of the ZOH.
+
+    Returns
+    -------
+    DiscreteModel
+        ``A(z^-1) y(t) = z^-d B(z^-1) u(t-1)``.
+
+    Examples
+    --------
+    >>> m = discretize(TwoMassParams.kiel2010(), Ts=1 / 3000, d=1)
+    >>> m.A.size, m.B.size, m.d
+    (4, 3, 1)
+    >>> abs(float(np.sum(m.A))) < 1e-12  # A(1) = 0: the integrator pole at z = 1
+    True
+    >>> m.step_response(3)[:2].tolist()  # ZOH delay + one dead-time sample
+    [0.0, 0.0]
     """
     Ts = check_positive("Ts", Ts)
     d = check_dead_time(d)
@@ -181,8 +218,8 @@ def discretize_with_current_lag(plant: TwoMassParams, Ts: float, d: int,
     A(z^-1) holds the exact poles ``1, exp(s_res Ts), exp(-Ts/τ)``; B(z^-1) follows from the
     Markov parameters of the matrix-exponential ZOH, as in :func:`discretize`.
 
-    Example
-    -------
+    Examples
+    --------
     >>> m = discretize_with_current_lag(TwoMassParams.kiel2010(), 1 / 3000, 1, 3.2e-4)
     >>> m.A.size, m.B.size   # 4th order: mechanics (3) + current lag (1)
     (5, 4)

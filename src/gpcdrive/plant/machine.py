@@ -70,6 +70,12 @@ class InductionMachineParams:
         Stator leakage inductance (H).
     L_lr : float
         Rotor leakage inductance referred to the stator (H).
+
+    Examples
+    --------
+    >>> m = InductionMachineParams.kiel_5p5kw()
+    >>> m.pole_pairs, m.L_s == m.L_m + m.L_ls
+    (2, True)
     """
 
     pole_pairs: int = param(MISSING, "int", "pole pairs p (5.5 kW 4-pole preset, assumed)",

@@ -32,6 +32,16 @@ class TwoMassParams:
         Internal shaft damping (Nm s/rad).
     k_T : float
         Torque per unit of the q-current reference (Nm/A).
+
+    Examples
+    --------
+    The resonance is ``sqrt(c_T (J_drive + J_load) / (J_drive J_load)) / 2π``:
+
+    >>> import math
+    >>> p = TwoMassParams.kiel2010()
+    >>> w = math.sqrt(p.c_T * (p.J_drive + p.J_load) / (p.J_drive * p.J_load))
+    >>> math.isclose(p.resonance_hz, w / (2 * math.pi))
+    True
     """
 
     J_drive: float = param(MISSING, "float", "motor-side inertia incl. clutch", "kg m^2",

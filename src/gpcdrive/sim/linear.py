@@ -82,8 +82,8 @@ def linear_loop(params: TwoMassParams, controller: GPCDesign | RST | PIControlle
     (RST, DiscreteModel)
         ``rst.max_pole_magnitude(model)`` is the linear stability figure of the run.
 
-    Example
-    -------
+    Examples
+    --------
     >>> from gpcdrive.design.gpc import GPCSettings, design_gpc
     >>> from gpcdrive.sim.scenario import Scenario
     >>> p = TwoMassParams.kiel2010()
@@ -108,8 +108,8 @@ def linear_max_pole_magnitude(params: TwoMassParams,
                               current_loop: str | None = None) -> float:
     """Largest closed-loop pole magnitude of :func:`linear_loop` (< 1: linearly stable).
 
-    Example
-    -------
+    Examples
+    --------
     >>> from gpcdrive.design.gpc import GPCSettings, design_gpc
     >>> from gpcdrive.sim.scenario import Scenario
     >>> p = TwoMassParams.kiel2010()

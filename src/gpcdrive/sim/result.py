@@ -30,7 +30,42 @@ UNITS = {"t": "s", "w_ref": "rad/s", "w_drive": "rad/s", "w_load": "rad/s", "w_m
 
 @dataclass(eq=False)
 class SimulationResult:
-    """Time series of one run (SI units) with its sampling time and configuration."""
+    """Time series of one run (SI units) with its sampling time and configuration.
+
+    Parameters
+    ----------
+    t : ndarray
+        Sampling instants (s), one per control period.
+    w_ref : ndarray
+        Speed reference (rad/s).
+    w_drive, w_load : ndarray
+        True motor-side and load-side speeds (rad/s).
+    w_meas : ndarray
+        Measured motor speed the controller saw (rad/s).
+    M_shaft : ndarray
+        Shaft torque (Nm).
+    i_sq_ref : ndarray
+        q-current reference, the controller's limited output (A).
+    twist : ndarray
+        Shaft twist angle (rad).
+    Ts : float
+        Sampling time (s).
+    config : dict
+        The run's settings (``config["sim"]`` holds ``steps`` and ``w0`` for the metrics).
+    extra : dict of ndarray
+        Further signals of the run (e.g. the FOC's), each with ``t``'s length last.
+    linear_max_pole_magnitude : float, optional
+        Largest closed-loop pole magnitude of the simulated loop's linear part.
+
+    Examples
+    --------
+    >>> import gpcdrive as g
+    >>> plant = g.TwoMassParams.kiel2010()
+    >>> d = g.design_gpc(g.discretize(plant, 1 / 3000, 1), g.GPCSettings(N_p=150))
+    >>> r = g.simulate(plant, d, g.Scenario(t_end=0.1, w0=40.0, steps=[(0.01, 41.0)]))
+    >>> r.t.size == r.w_drive.size == r.i_sq_ref.size, r.Ts == 1 / 3000
+    (True, True)
+    """
 
     t: np.ndarray
     w_ref: np.ndarray

@@ -486,8 +486,32 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
     on the search grid: settling time is not monotone in the ratio). The paper's operating
     point and the PI baseline are verified too, for comparison.
 
-    Parameters are those of :func:`search`; ``workers=None`` uses every core, ``1`` runs
-    everything in this process.
+    Parameters
+    ----------
+    problem : TuneProblem
+        Plant set, spec, search space and operating points.
+    n_samples : int
+        Sobol points of the coarse stage.
+    refine_budget : int
+        Approximate number of extra candidates for the refinement (0: none).
+    n_starts : int
+        Refinement starts.
+    seed : int
+        Sobol scrambling seed (deterministic for a given seed).
+    executor : Executor, optional
+        Where evaluations run (default: a local process pool of ``workers``).
+    workers : int, optional
+        ``None`` uses every core, ``1`` runs everything in this process.
+    progress : bool
+        Show progress bars.
+    verify_points : int
+        Ratio-grid points of the re-verification.
+    max_pareto : int
+        Pareto members re-verified.
+    n_verify : int
+        Best search candidates re-verified.
+    log : callable, optional
+        Called with one line of text per stage.
 
     Returns
     -------
@@ -500,6 +524,18 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
         ``rejection_counts``, ``paper_operating_point``, ``pi_baseline``,
         ``candidates_evaluated``, ``candidates_coarse``, ``candidates_feasible``,
         ``search_time_s``, ``wall_time_s``, ``candidates_per_s``.
+
+    Examples
+    --------
+    A tiny search (a few candidates, no refinement, linear analysis only):
+
+    >>> from gpcdrive import config
+    >>> from gpcdrive.tune.evaluate import TuneProblem
+    >>> pr = TuneProblem(config.load().data, simulate=False)
+    >>> r = tune(pr, n_samples=4, refine_budget=0, n_starts=1, workers=1, verify_points=3,
+    ...          max_pareto=1, n_verify=1)
+    >>> r["candidates_evaluated"] >= 4, "paper_operating_point" in r
+    (True, True)
     """
     t0 = time.perf_counter()
     own = None

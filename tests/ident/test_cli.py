@@ -78,8 +78,14 @@ def test_identify_json_fields_and_identified_toml(simulated, tmp_path):
     assert dj["resonance_hz"] == pytest.approx(s["resonance_hz"], rel=1e-9)
     ic = config.load(toml)
     assert ic["plant"]["J_drive"] == pytest.approx(s["plant"]["J_drive"])
+    assert ic["control"]["fs"] == 3000.0  # not the 12-digit CSV rounding of the rate
     assert ic["tune"]["c_T_scales"] == s["tune_uncertainty"]["tune.c_T_scales"]
     TuneProblem.from_config(ic)  # the suggested uncertainty set is a valid tune problem
+    sim = CliRunner().invoke(cli, ["simulate", "--config", toml, "--json"])
+    assert sim.exit_code == 0, sim.output
+    # the fitted 500 Hz current-loop lag of the experiment is simulated from identified.toml
+    assert ic["sim"]["current_loop"] == "first_order"
+    assert ic["sim"]["current_bandwidth_hz"] == pytest.approx(500.0, rel=0.15)
     text = CliRunner().invoke(cli, ["identify", str(simulated / "experiment.csv")])
     assert text.exit_code == 0 and "resonance_hz" in text.stdout and "95 %" in text.stdout
 

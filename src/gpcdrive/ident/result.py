@@ -24,6 +24,8 @@ from gpcdrive.ident.fit import IdentResult
 
 D_T_SCALE_RANGE = (0.25, 4.0)
 """d_T scales are clipped to this range (d_T is often poorly determined)."""
+FS_RTOL = 1e-6
+"""A data rate within this relative distance of ``control.fs`` keeps ``control.fs`` exactly."""
 LAG_SIGNIFICANT = 0.1
 """A fitted current-loop lag above this many samples goes into ``identified.toml`` as
 ``sim.current_loop = "first_order"`` with ``sim.current_bandwidth_hz = 1/(2π lag)``."""
@@ -116,10 +118,12 @@ def identified_config(config: Config, result: IdentResult, fs_hz: float | None =
     2000.0
     """
     p = result.plant
+    fs = fs_hz if fs_hz is not None else 1.0 / result.Ts
+    if abs(fs / config["control"]["fs"] - 1) <= FS_RTOL:  # the CSV's rounding of t_s
+        fs = config["control"]["fs"]
     ov: dict[str, Any] = {"plant.J_drive": p.J_drive, "plant.J_load": p.J_load,
                           "plant.c_T": p.c_T, "plant.d_T": p.d_T,
-                          "control.dead_time": dead_time_samples(result),
-                          "control.fs": fs_hz if fs_hz is not None else 1.0 / result.Ts}
+                          "control.dead_time": dead_time_samples(result), "control.fs": fs}
     lag = getattr(result, "lag_s", 0.0)
     if lag > LAG_SIGNIFICANT * result.Ts:  # simulate the identified current loop
         ov.update({"sim.current_loop": "first_order",

@@ -67,71 +67,68 @@ VERDICT_KEYS = ("stable", "simulation_stable", "linear_stable", "max_pole_magnit
 """Top-level keys of the run verdict."""
 
 
-def _first_crossing(t: np.ndarray, x: np.ndarray, level: float) -> float | None:
-    """Interpolated time of the first sample where x >= level (x rising), or None."""
-    idx = np.flatnonzero(x >= level)
-    if idx.size == 0:
-        return None
-    i = int(idx[0])
-    if i == 0 or x[i] == x[i - 1]:
+def _crossing_time(t: np.ndarray, w: np.ndarray, i: int, sgn: float, w_prev: float,
+                   level: float) -> float:
+    """Interpolated time of the first sample ``i`` where ``x = sgn (w - w_prev) >= level``
+    (x rising): linear between samples ``i - 1`` and ``i``."""
+    if i == 0:
         return float(t[i])
-    return float(t[i - 1] + (level - x[i - 1]) / (x[i] - x[i - 1]) * (t[i] - t[i - 1]))
-
-
-def _converging(err: np.ndarray, delta: float, stable_tol_pct: float) -> bool:
-    """Stability verdict of one window from its speed error (see module docstring)."""
-    tail = np.abs(err[int(math.floor(0.8 * err.size)):])
-    if tail.size == 0:
-        return True
-    tol = stable_tol_pct / 100 * (abs(delta) if delta != 0.0 else 1.0)
-    half = tail.size // 2
-    late = tail[half:]
-    if float(np.max(late)) <= tol:
-        return True
-    return half > 0 and float(np.max(late)) < DECAY_FACTOR * float(np.max(tail[:half]))
+    x1, x0 = sgn * (w[i] - w_prev), sgn * (w[i - 1] - w_prev)
+    if x1 == x0:
+        return float(t[i])
+    return float(t[i - 1] + (level - x0) / (x1 - x0) * (t[i] - t[i - 1]))
 
 
 def _window_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray,
                     i_sq_ref: np.ndarray, t_step: float, w_prev: float, w_new: float,
                     stable_tol_pct: float, window_s: float | None = None) -> dict[str, Any]:
-    finite = bool(np.all(np.isfinite(w)) and np.all(np.isfinite(M_shaft))
-                  and np.all(np.isfinite(i_sq_ref)))
-    dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+    """Metrics of one window (all samples of the arrays): the raw figures from one pass of
+    :func:`gpcdrive.analysis.metrics_kernel.window_stats`, the formulas here."""
+    from gpcdrive.analysis import metrics_kernel as mk  # numba: lazy
+
+    n = t.size
+    dt = float(t[1] - t[0]) if n > 1 else 0.0
     delta = w_new - w_prev
-    err = w_new - w
+    sgn = 1.0 if delta > 0 else -1.0
+    tol = stable_tol_pct / 100 * (abs(delta) if delta != 0.0 else 1.0)
+    s = np.empty(mk.N_WINDOW_STATS)
+    mk.window_stats(w_ref, w, M_shaft, i_sq_ref, 0, n, w_prev, w_new, sgn, tol, DECAY_FACTOR,
+                    0.02 * abs(delta), 0.1 * abs(delta), 0.9 * abs(delta), s)
+    finite = bool(s[mk.W_FINITE])
     m: dict[str, Any] = {
         "t_step_s": t_step, "w_from": w_prev, "w_to": w_new,
         "overshoot_pct": None, "settling_time_s": None, "rise_time_s": None,
-        "peak_shaft_torque_Nm": float(np.max(np.abs(M_shaft))) if finite else math.inf,
-        "peak_current_A": float(np.max(np.abs(i_sq_ref))) if finite else math.inf,
-        "iae": float(np.sum(np.abs(w_ref - w)) * dt) if finite else math.inf,
-        "final_speed_error": float(err[-1]),
+        "peak_shaft_torque_Nm": float(s[mk.W_PEAK_M]) if finite else math.inf,
+        "peak_current_A": float(s[mk.W_PEAK_I]) if finite else math.inf,
+        "iae": float(s[mk.W_ABS_ERR_SUM] * dt) if finite else math.inf,
+        "final_speed_error": float(s[mk.W_FINAL_ERR]),
     }
     if window_s is None:
-        window_s = float(t[-1] - t_step) if t.size else 0.0
+        window_s = float(t[-1] - t_step) if n else 0.0
     m["window_s"] = window_s
-    m["converging"] = finite and _converging(err, delta, stable_tol_pct)
+    m["converging"] = finite and bool(s[mk.W_CONVERGING])
     m["stable"] = m["converging"]
     m["settled"] = False
     m["settling_text"] = settling_text(None, None if delta == 0.0 else window_s)
     if delta == 0.0 or not finite:
         return m
-    sgn = 1.0 if delta > 0 else -1.0
-    excess = np.max(sgn * (w - w_new))
-    m["overshoot_pct"] = float(max(0.0, excess) / abs(delta) * 100.0)
-    outside = np.flatnonzero(np.abs(err) > 0.02 * abs(delta))
-    if outside.size == 0:
+    m["overshoot_pct"] = float(max(0.0, float(s[mk.W_EXCESS])) / abs(delta) * 100.0)
+    last_out = int(s[mk.W_LAST_OUTSIDE])
+    if last_out < 0:
         m["settling_time_s"] = 0.0
-    elif outside[-1] < w.size - 1:
-        m["settling_time_s"] = float(t[outside[-1] + 1] - t_step)
+    elif last_out < n - 1:
+        m["settling_time_s"] = float(t[last_out + 1] - t_step)
     m["settled"] = m["settling_time_s"] is not None
     m["settling_text"] = settling_text(m["settling_time_s"], window_s)
-    progress = sgn * (w - w_prev)
-    t10 = _first_crossing(t, progress, 0.1 * abs(delta))
-    t90 = _first_crossing(t, progress, 0.9 * abs(delta))
-    if t10 is not None and t90 is not None:
-        m["rise_time_s"] = t90 - t10
+    i10, i90 = int(s[mk.W_I10]), int(s[mk.W_I90])
+    if i10 >= 0 and i90 >= 0:
+        m["rise_time_s"] = (_crossing_time(t, w, i90, sgn, w_prev, 0.9 * abs(delta))
+                            - _crossing_time(t, w, i10, sgn, w_prev, 0.1 * abs(delta)))
     return m
+
+
+def _f64(a: Any) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=float)
 
 
 def step_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray,
@@ -152,20 +149,26 @@ def step_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.nd
     steps : list of [t_s, w_rad_s]
         Reference steps; ``w0`` (rad/s) is the reference before the first.
     """
-    t = np.asarray(t, float)
+    from gpcdrive.analysis import metrics_kernel as mk  # numba: lazy
+
+    t, w_ref, w, M_shaft, i_sq_ref = (_f64(a) for a in (t, w_ref, w, M_shaft, i_sq_ref))
     out = []
     w_prev = float(w0)
     st = [(float(a), float(b)) for a, b in steps]
     for j, (ts, wn) in enumerate(st):
         t_next = st[j + 1][0] if j + 1 < len(st) else math.inf
-        sel = (t >= ts - 1e-9 * (t[1] - t[0] if t.size > 1 else 1.0)) & (t < t_next - 1e-12)
-        if not np.any(sel):
+        lo, hi, count = mk.window_bounds(t, ts - 1e-9 * (t[1] - t[0] if t.size > 1 else 1.0),
+                                         t_next - 1e-12)
+        if count == 0:
             w_prev = wn
             continue
+        if count == hi - lo:  # one slice (t increasing): views, no copies
+            win = (t[lo:hi], w_ref[lo:hi], w[lo:hi], M_shaft[lo:hi], i_sq_ref[lo:hi])
+        else:
+            sel = (t >= ts - 1e-9 * (t[1] - t[0] if t.size > 1 else 1.0)) & (t < t_next - 1e-12)
+            win = (t[sel], w_ref[sel], w[sel], M_shaft[sel], i_sq_ref[sel])
         end = t_next if math.isfinite(t_next) else float(t[-1])
-        out.append(_window_metrics(t[sel], np.asarray(w_ref)[sel], np.asarray(w)[sel],
-                                   np.asarray(M_shaft)[sel], np.asarray(i_sq_ref)[sel],
-                                   ts, w_prev, wn, stable_tol_pct, end - ts))
+        out.append(_window_metrics(*win, ts, w_prev, wn, stable_tol_pct, end - ts))
         w_prev = wn
     return out
 
@@ -222,12 +225,16 @@ def run_metrics(result: Any, stable_tol_pct: float = 10.0) -> dict[str, Any]:
     w0 = sim.get("w0", float(result.w_ref[0]))
     per = step_metrics(result.t, result.w_ref, result.w_drive, result.M_shaft, result.i_sq_ref,
                        steps, w0, stable_tol_pct)
-    finite = all(bool(np.all(np.isfinite(a))) for a in
-                 (result.w_drive, result.w_load, result.M_shaft, result.i_sq_ref))
+    from gpcdrive.analysis import metrics_kernel as mk  # numba: lazy
+
+    rs = np.empty(4)
+    mk.run_stats(_f64(result.w_ref), _f64(result.w_drive), _f64(result.w_load),
+                 _f64(result.M_shaft), _f64(result.i_sq_ref), rs)
+    finite = bool(rs[0])
     if not per:  # no reference step: judge the whole run against w0
-        per_eval = [_window_metrics(result.t, result.w_ref, result.w_drive, result.M_shaft,
-                                    result.i_sq_ref, float(result.t[0]), float(w0), float(w0),
-                                    stable_tol_pct)]
+        per_eval = [_window_metrics(*(_f64(a) for a in (result.t, result.w_ref, result.w_drive,
+                                                         result.M_shaft, result.i_sq_ref)),
+                                    float(result.t[0]), float(w0), float(w0), stable_tol_pct)]
     else:
         per_eval = per
     sim_ok = finite and all(s["converging"] for s in per_eval)
@@ -245,8 +252,7 @@ def run_metrics(result: Any, stable_tol_pct: float = 10.0) -> dict[str, Any]:
     first = per_eval[0]
     top.update({k: first[k] for k in FIGURE_KEYS})
     top["steps"] = per
-    top["run_peak_shaft_torque_Nm"] = float(np.max(np.abs(result.M_shaft))) if finite else None
-    top["run_peak_current_A"] = float(np.max(np.abs(result.i_sq_ref))) if finite else None
-    top["run_iae"] = (float(np.sum(np.abs(result.w_ref - result.w_drive)) * result.Ts)
-                      if finite else None)
+    top["run_peak_shaft_torque_Nm"] = float(rs[1]) if finite else None
+    top["run_peak_current_A"] = float(rs[2]) if finite else None
+    top["run_iae"] = float(rs[3] * result.Ts) if finite else None
     return top

@@ -1,0 +1,229 @@
+"""numba kernels of the step metrics (:mod:`gpcdrive.analysis.metrics`): one pass over a
+window's samples instead of some thirty numpy calls per step.
+
+They return the raw figures (maxima, sample indices, the sum of |w_ref - w|); the metric
+formulas stay in :mod:`gpcdrive.analysis.metrics`, which applies them to these figures exactly
+as numpy applied them to the arrays, so every metric is the same number, bit for bit:
+
+* maxima of finite values do not depend on the order they are visited in;
+* the IAE sum replicates numpy's pairwise summation of ``np.sum`` on a contiguous float64
+  array (blocks of 128 with eight accumulators, halves rounded down to multiples of 8, the
+  reduction started from 0.0), checked against ``np.sum`` in ``tests/analysis``.
+
+Imported lazily (numba is heavy; ``gpcdrive --help`` must start fast).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+PW_BLOCKSIZE = 128
+"""numpy's pairwise-summation block (``PW_BLOCKSIZE`` in numpy's ``loops_utils.h``)."""
+
+# layout of the array filled by window_stats
+W_FINITE, W_PEAK_M, W_PEAK_I, W_ABS_ERR_SUM, W_FINAL_ERR, W_CONVERGING, W_EXCESS, \
+    W_LAST_OUTSIDE, W_I10, W_I90 = range(10)
+N_WINDOW_STATS = 10
+
+
+@njit(cache=True)
+def _block_sum(a: np.ndarray, lo: int, n: int) -> float:
+    """numpy's ``pairwise_sum`` of ``a[lo:lo + n]`` for ``n <= PW_BLOCKSIZE`` (its leaves)."""
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0 = a[lo]
+    r1 = a[lo + 1]
+    r2 = a[lo + 2]
+    r3 = a[lo + 3]
+    r4 = a[lo + 4]
+    r5 = a[lo + 5]
+    r6 = a[lo + 6]
+    r7 = a[lo + 7]
+    i = 8
+    m = n - n % 8
+    while i < m:
+        b = lo + i
+        r0 += a[b]
+        r1 += a[b + 1]
+        r2 += a[b + 2]
+        r3 += a[b + 3]
+        r4 += a[b + 4]
+        r5 += a[b + 5]
+        r6 += a[b + 6]
+        r7 += a[b + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def pairwise_sum(a: np.ndarray, lo: int, n: int) -> float:
+    """``np.add.reduce(a[lo:lo + n])`` without its initial 0.0, in numpy's summation order:
+    numpy's recursion (``n2 = n // 2`` rounded down to a multiple of 8, left half + right
+    half) run on an explicit stack (numba's cached recursion is not reliable)."""
+    if n <= PW_BLOCKSIZE:
+        return _block_sum(a, lo, n)
+    depth = 128
+    f_lo = np.empty(depth, np.int64)
+    f_n = np.empty(depth, np.int64)
+    f_state = np.empty(depth, np.int64)  # 0: not split yet, 1: left half pending, 2: right
+    f_left = np.empty(depth)
+    f_lo[0], f_n[0], f_state[0] = lo, n, 0
+    sp = 1
+    while True:
+        top = sp - 1
+        if f_state[top] == 0 and f_n[top] > PW_BLOCKSIZE:
+            n2 = f_n[top] // 2
+            n2 -= n2 % 8
+            f_state[top] = 1
+            f_lo[sp], f_n[sp], f_state[sp] = f_lo[top], n2, 0
+            sp += 1
+            continue
+        v = _block_sum(a, f_lo[top], f_n[top])
+        sp -= 1
+        while sp > 0:  # hand v to the parents
+            par = sp - 1
+            if f_state[par] == 1:
+                n2 = f_n[par] // 2
+                n2 -= n2 % 8
+                f_left[par] = v
+                f_state[par] = 2
+                f_lo[sp], f_n[sp], f_state[sp] = f_lo[par] + n2, f_n[par] - n2, 0
+                sp += 1
+                break
+            v = f_left[par] + v
+            sp -= 1
+        if sp == 0:
+            return v
+
+
+@njit(cache=True)
+def abs_diff_sum(a: np.ndarray, b: np.ndarray, lo: int, hi: int) -> float:
+    """``np.sum(np.abs(a[lo:hi] - b[lo:hi]))``, the same number."""
+    n = hi - lo
+    tmp = np.empty(n)
+    for k in range(n):
+        tmp[k] = abs(a[lo + k] - b[lo + k])
+    return 0.0 + pairwise_sum(tmp, 0, n)
+
+
+@njit(cache=True)
+def window_bounds(t: np.ndarray, t_lo: float, t_hi: float) -> tuple[int, int, int]:
+    """``(first, last + 1, count)`` of the samples with ``t_lo <= t < t_hi``
+    (``count == last + 1 - first``: they are one slice; ``count == 0``: none)."""
+    first = -1
+    last = -1
+    count = 0
+    for k in range(t.size):
+        if t[k] >= t_lo and t[k] < t_hi:
+            if first < 0:
+                first = k
+            last = k
+            count += 1
+    return first, last + 1, count
+
+
+@njit(cache=True)
+def window_stats(w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray, i_sq_ref: np.ndarray,
+                 lo: int, hi: int, w_prev: float, w_new: float, sgn: float, tol: float,
+                 decay: float, band: float, level10: float, level90: float,
+                 out: np.ndarray) -> None:
+    """Raw figures of the window ``[lo, hi)`` into ``out`` (layout ``W_*``; indices relative
+    to ``lo``, -1 for none). Figures other than the final error are valid only if finite."""
+    n = hi - lo
+    finite = True
+    for k in range(lo, hi):
+        if not (np.isfinite(w[k]) and np.isfinite(M_shaft[k]) and np.isfinite(i_sq_ref[k])):
+            finite = False
+            break
+    out[W_FINITE] = 1.0 if finite else 0.0
+    out[W_FINAL_ERR] = w_new - w[hi - 1]
+    if not finite:
+        return
+    pm = abs(M_shaft[lo])
+    pi = abs(i_sq_ref[lo])
+    excess = sgn * (w[lo] - w_new)
+    last_out = -1
+    i10 = -1
+    i90 = -1
+    for k in range(lo, hi):
+        a = abs(M_shaft[k])
+        if a > pm:
+            pm = a
+        a = abs(i_sq_ref[k])
+        if a > pi:
+            pi = a
+        e = sgn * (w[k] - w_new)
+        if e > excess:
+            excess = e
+        if abs(w_new - w[k]) > band:
+            last_out = k - lo
+        p = sgn * (w[k] - w_prev)
+        if i10 < 0 and p >= level10:
+            i10 = k - lo
+        if i90 < 0 and p >= level90:
+            i90 = k - lo
+    out[W_PEAK_M] = pm
+    out[W_PEAK_I] = pi
+    out[W_EXCESS] = excess
+    out[W_LAST_OUTSIDE] = last_out
+    out[W_I10] = i10
+    out[W_I90] = i90
+    out[W_ABS_ERR_SUM] = abs_diff_sum(w_ref, w, lo, hi)
+    # convergence over the last 20 % (metrics._converging)
+    start = lo + int(math.floor(0.8 * n))
+    size = hi - start
+    conv = True
+    if size > 0:
+        half = size // 2
+        late = 0.0
+        for k in range(start + half, hi):
+            a = abs(w_new - w[k])
+            if k == start + half or a > late:
+                late = a
+        if not late <= tol:
+            early = 0.0
+            for k in range(start, start + half):
+                a = abs(w_new - w[k])
+                if k == start or a > early:
+                    early = a
+            conv = half > 0 and late < decay * early
+    out[W_CONVERGING] = 1.0 if conv else 0.0
+
+
+@njit(cache=True)
+def run_stats(w_ref: np.ndarray, w_drive: np.ndarray, w_load: np.ndarray,
+              M_shaft: np.ndarray, i_sq_ref: np.ndarray, out: np.ndarray) -> None:
+    """Whole-run figures into ``out``: [finite (w_drive, w_load, M_shaft, i_sq_ref),
+    max |M_shaft|, max |i_sq_ref|, Σ |w_ref - w_drive|] (the last three only if finite)."""
+    n = w_drive.size
+    finite = True
+    for k in range(n):
+        if not (np.isfinite(w_drive[k]) and np.isfinite(w_load[k]) and np.isfinite(M_shaft[k])
+                and np.isfinite(i_sq_ref[k])):
+            finite = False
+            break
+    out[0] = 1.0 if finite else 0.0
+    if not finite or n == 0:
+        return
+    pm = abs(M_shaft[0])
+    pi = abs(i_sq_ref[0])
+    for k in range(n):
+        a = abs(M_shaft[k])
+        if a > pm:
+            pm = a
+        a = abs(i_sq_ref[k])
+        if a > pi:
+            pi = a
+    out[1] = pm
+    out[2] = pi
+    out[3] = abs_diff_sum(w_ref, w_drive, 0, n)

@@ -23,6 +23,13 @@ nav:
       - Plant: api/plant.md
       - Design: api/design.md
       - Runtime control: api/control.md
+      - Simulation: api/simulation.md
+      - Analysis: api/analysis.md
+      - Code generation: api/codegen.md
+      - Tuning: api/tune.md
+      - Identification: api/ident.md
+      - Executors: api/exec.md
+      - Errors: api/errors.md
 plugins:
   - search
   - mkdocstrings:

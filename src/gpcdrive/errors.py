@@ -65,11 +65,6 @@ class ParameterError(GpcdriveError, ValueError):
 class ConfigError(GpcdriveError, ValueError):
     """A configuration file or override cannot be read or does not fit the schema.
 
-    Parameters
-    ----------
-    *args : object
-        The message (one line, naming the key or file), as for :class:`ValueError`.
-
     Examples
     --------
     >>> from gpcdrive import config
@@ -134,11 +129,6 @@ class UnstableDesignWarning(UserWarning):
 
     Issued by :func:`gpcdrive.design.gpc.design_gpc` (``warn_unstable=True``) with the
     largest closed-loop pole magnitude in the message.
-
-    Parameters
-    ----------
-    *args : object
-        The message, as for :class:`UserWarning`.
 
     Examples
     --------

@@ -31,8 +31,8 @@ def make_executor(scheduler: str | None = None, workers: int | None = None) -> E
     -------
     Executor
 
-    Example
-    -------
+    Examples
+    --------
     >>> make_executor(None, 1).describe()
     {'kind': 'local', 'workers': 1}
     """

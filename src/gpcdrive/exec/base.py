@@ -26,8 +26,8 @@ def worker_id() -> str:
     str
         ``"dask:<worker address>"`` inside a Dask worker, else ``"local:<pid>"``.
 
-    Example
-    -------
+    Examples
+    --------
     >>> worker_id().startswith("local:")
     True
     """

@@ -28,8 +28,8 @@ class DaskExecutor(Executor):
     timeout_s : float
         How long to wait for the connection.
 
-    Example
-    -------
+    Examples
+    --------
     >>> ex = DaskExecutor("tcp://127.0.0.1:8786")  # doctest: +SKIP
     >>> ex.submit(pow, 2, 10).result()              # doctest: +SKIP
     1024

@@ -63,8 +63,8 @@ def resolve_workers(workers: int | None, what: str = "--workers") -> int:
     int
         At least 1.
 
-    Example
-    -------
+    Examples
+    --------
     >>> resolve_workers(3)
     3
     """
@@ -84,8 +84,8 @@ class LocalExecutor(Executor):
     workers : int or None
         Worker processes; ``None`` or 0: all cores.
 
-    Example
-    -------
+    Examples
+    --------
     >>> with LocalExecutor(1) as ex:
     ...     ex.submit(pow, 2, 10).result()
     1024

@@ -56,8 +56,8 @@ class ExperimentData:
     w_L_rad_s : ndarray or None
         Load speed (rad/s), if measured.
 
-    Example
-    -------
+    Examples
+    --------
     >>> t = np.arange(20) / 1000.0
     >>> d = ExperimentData(t, np.zeros(20), np.zeros(20), np.ones(20))
     >>> round(d.Ts, 6)
@@ -160,8 +160,8 @@ def read_csv(path: str | Path) -> ExperimentData:
     -------
     ExperimentData
 
-    Example
-    -------
+    Examples
+    --------
     >>> import tempfile, os
     >>> t = np.arange(20) / 1000.0
     >>> p = os.path.join(tempfile.mkdtemp(), "d.csv")
@@ -189,8 +189,8 @@ def read_excitation(path: str | Path, fs: float) -> np.ndarray:
     -------
     ndarray
 
-    Example
-    -------
+    Examples
+    --------
     >>> import tempfile, os
     >>> t = np.arange(20) / 1000.0
     >>> p = os.path.join(tempfile.mkdtemp(), "r.csv")

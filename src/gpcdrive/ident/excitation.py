@@ -63,8 +63,8 @@ def multisine(n: int, fs: float, f_min_hz: float, f_max_hz: float) -> tuple[np.n
     lines : ndarray
         Excited DFT bin indices of one period.
 
-    Example
-    -------
+    Examples
+    --------
     >>> r, lines = multisine(3000, 3000.0, 1.0, 100.0)
     >>> int(lines[0]), int(lines[-1]), round(float(abs(r).max()), 6)
     (1, 100, 1.0)
@@ -102,8 +102,8 @@ def prbs(order: int, clock_divider: int = 1) -> np.ndarray:
     ndarray
         ``(2^n - 1) m`` samples of ±1.
 
-    Example
-    -------
+    Examples
+    --------
     >>> s = prbs(5)
     >>> s.size, int(s.sum())      # an m-sequence has one more +1 than -1
     (31, 1)
@@ -275,8 +275,8 @@ def design_excitation(config: Config) -> Excitation:
     -------
     Excitation
 
-    Example
-    -------
+    Examples
+    --------
     >>> from gpcdrive import config
     >>> ex = design_excitation(config.load())
     >>> ex.predicted["i_sq_peak_A"] <= 0.8 * 8.0 + 1e-9

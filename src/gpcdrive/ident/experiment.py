@@ -47,8 +47,8 @@ def run_experiment(config: Config, excitation: Excitation | np.ndarray) -> Exper
     -------
     ExperimentData
 
-    Example
-    -------
+    Examples
+    --------
     >>> from gpcdrive import config
     >>> from gpcdrive.ident.excitation import design_excitation
     >>> c = config.load(overrides=["excite.periods=2", "excite.period_s=0.1",

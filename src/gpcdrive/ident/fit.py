@@ -294,8 +294,8 @@ def fit_frf(frf: FRFEstimate, mask: np.ndarray, k_T: float, Ts: float,
     info : dict
         ``cost``, ``reduced_chi2``, ``n_points``, ``nfev``, ``starts``.
 
-    Example
-    -------
+    Examples
+    --------
     >>> from gpcdrive.ident.frf import FRFEstimate
     >>> p = TwoMassParams(0.05, 0.1, 2000.0, 0.2, 1.7)
     >>> f = np.linspace(1, 200, 200)
@@ -398,8 +398,8 @@ def identify(data: ExperimentData, config: Config) -> IdentResult:
     -------
     IdentResult
 
-    Example
-    -------
+    Examples
+    --------
     >>> from gpcdrive import config
     >>> from gpcdrive.ident.excitation import design_excitation
     >>> from gpcdrive.ident.experiment import run_experiment

@@ -60,8 +60,8 @@ def tune_uncertainty(result: IdentResult, margin_pct: float = 10.0) -> dict[str,
         delay plus the 95 % upper current-loop lag, in whole samples beyond the rounded
         delay: the tuner's plants have dead times only).
 
-    Example
-    -------
+    Examples
+    --------
     >>> from types import SimpleNamespace
     >>> from gpcdrive.plant.two_mass import TwoMassParams
     >>> r = SimpleNamespace(plant=TwoMassParams(0.03, 0.1, 1700.0, 0.15, 1.71),
@@ -105,8 +105,8 @@ def identified_config(config: Config, result: IdentResult, fs_hz: float | None =
     Config
         Validated; ``config.to_toml()`` is the ``identified.toml`` file.
 
-    Example
-    -------
+    Examples
+    --------
     >>> from types import SimpleNamespace
     >>> from gpcdrive import config
     >>> from gpcdrive.plant.two_mass import TwoMassParams

@@ -156,8 +156,8 @@ def test_limits_are_configurable():
 
 def test_sweep_worker_error_is_bad_input_not_a_broken_pool():
     # §5.2: ParameterError from a worker used to end as BrokenProcessPool, exit 1
-    assert_bad_input(run("sweep", "--grid", "gpc.Nu=1,700", "--workers", "2", "--quiet"),
-                     "gpc.Nu = 700")
+    # ... and it is refused before the progress bar starts (no bar remnants on stderr)
+    assert_bad_input(run("sweep", "--grid", "gpc.Nu=1,700", "--workers", "2"), "gpc.Nu = 700")
 
 
 # ---- §4: rough edges --------------------------------------------------------------------------

@@ -12,6 +12,7 @@ import difflib
 import io
 import json
 import tomllib
+import warnings
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
@@ -25,7 +26,7 @@ from gpcdrive.cli.common import (
     prepare_out_dir,
 )
 from gpcdrive.cli.execopts import check_workers, executor_options, open_executor
-from gpcdrive.config import SCHEMA, load_file
+from gpcdrive.config import SCHEMA, Config, load_file
 from gpcdrive.cost import check_simulation, check_sweep
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec.chunked import atomic_write_lines
@@ -165,6 +166,27 @@ def write_csv(path: Path, rows: Iterable[dict[str, Any]], keys: list[str]) -> No
     atomic_write_lines(path, rows_csv(rows, keys))
 
 
+def precheck_designs(c: Config, spec: dict[str, list[Any]]) -> None:
+    """Design the controller for each value of each design key of the grid (``gpc.*``,
+    ``plant.*``, ``control.*``) changed alone — all values of a list of up to 20, else its
+    first, last, smallest and largest — so that settings the design rejects (``gpc.Nu = 700``
+    with Np = 600) fail before the workers and the progress bar start. Raises the design's
+    :class:`~gpcdrive.errors.ParameterError`."""
+    if c["sim"]["controller"] != "gpc" and "sim.controller" not in spec:
+        return
+    for key, vals in spec.items():
+        if key.split(".")[0] not in ("gpc", "plant", "control"):
+            continue
+        pick = list(vals)
+        if len(pick) > 20:
+            nums = [v for v in pick if isinstance(v, int | float)]
+            pick = [pick[0], pick[-1], *((min(nums), max(nums)) if nums else ())]
+        for v in pick:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                c.with_overrides({key: v}).design_config().design(warn_unstable=False)
+
+
 MAX_IN_MEMORY = 100_000
 """Largest sweep kept in memory; a bigger one needs --out (streamed to disk, resumable)."""
 
@@ -200,6 +222,7 @@ def sweep(config_path: str | None, preset: str | None, overrides: tuple[str, ...
     size_keys = [k for k in ("sim.t_end", "control.fs", "sim.substeps") if k in spec
                  and all(isinstance(v, int | float) for v in spec[k])]
     check_simulation(c.with_overrides({k: max(spec[k]) for k in size_keys}))  # largest run
+    precheck_designs(c, spec)  # a design the grid cannot build: one error line, no bar
     if out_dir is None and n > MAX_IN_MEMORY:
         raise ConfigError(f"--grid has {n} points: allowed <= {MAX_IN_MEMORY} without --out "
                           f"(give --out DIR to stream the rows to disk)")

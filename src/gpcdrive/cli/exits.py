@@ -12,6 +12,8 @@ Kept free of numpy and the library so that ``gpcdrive --help`` stays fast.
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import os
 import sys
 import traceback
@@ -38,7 +40,12 @@ def fail_bad_input(message: object) -> NoReturn:
 
 
 def fail_os(exc: OSError) -> NoReturn:
-    """Print ``error: PATH: reason`` for an OS error on stderr and exit 1."""
+    """Print ``error: PATH: reason`` for an OS error on stderr and exit 1 (a closed stdout
+    pipe, e.g. ``gpcdrive sweep --json | head``, exits 1 quietly)."""
+    if exc.errno == errno.EPIPE:
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        sys.exit(EXIT_FAILED)
     _debug_traceback()
     path = exc.filename if exc.filename is not None else ""
     where = f"{path}: " if path else ""

@@ -232,6 +232,25 @@ def param(default: Any, kind: str, doc: str, unit: str = "", *, key: str, **spec
     return dataclasses.field(default=default, metadata={SPEC: f})
 
 
+def shared(f: Field) -> Any:
+    """A dataclass field declared by an existing :class:`Field` ``f`` (default ``f.default``):
+    one declaration for a parameter that a lower-layer function checks and a higher-layer
+    dataclass holds (e.g. the dead time ``control.dead_time``: ``plant.discrete.DEAD_TIME``,
+    ``Scenario.dead_time``).
+
+    Examples
+    --------
+    >>> from dataclasses import dataclass
+    >>> D = Field("int", 1, "dead time", "samples", lo=0, hi=1000, key="control.dead_time")
+    >>> @dataclass(frozen=True)
+    ... class Run:
+    ...     dead_time: int = shared(D)
+    >>> Run().dead_time, spec_of(Run, "dead_time") is D
+    (1, True)
+    """
+    return dataclasses.field(default=f.default, metadata={SPEC: f})
+
+
 def spec_of(cls: Any, name: str) -> Field:
     """The :class:`Field` of dataclass field ``name`` of ``cls`` (class or instance)."""
     for fl in dataclasses.fields(cls):

@@ -22,6 +22,7 @@ import gpcdrive.config as cfg
 from gpcdrive.control.pi_settings import PIFilters, PITuning, tune_pi
 from gpcdrive.design.gpc import GPCSettings, Scaling, t_filter
 from gpcdrive.errors import ConfigError, ParameterError
+from gpcdrive.plant.discrete import discretize
 from gpcdrive.plant.machine import InductionMachineParams
 from gpcdrive.plant.nonlinear import NonlinearTwoMass
 from gpcdrive.plant.two_mass import TwoMassParams
@@ -145,13 +146,14 @@ def test_cross_field_rules_same_message(override, build, key):
 
 
 def test_functions_check_through_the_declaration():
-    # t_filter and tune_pi keep no range of their own: the same text as the config path
+    # t_filter, tune_pi, discretize keep no range of their own: the config path's text
     for fn, key, bad in [(lambda: t_filter(1.0, 2), "gpc.tau", 1.0),
                          (lambda: t_filter(0.5, 21), "gpc.T_order", 21),
                          (lambda: tune_pi(KIEL, "symmetric_optimum", 1e-3, a=1.0), "pi.a", 1.0),
                          (lambda: tune_pi(KIEL, "bandwidth", 1e-3, bandwidth_hz=0.0),
                           "pi.bandwidth_hz", 0.0),
-                         (lambda: tune_pi(KIEL, "pid", 1e-3), "pi.tuning", "pid")]:
+                         (lambda: tune_pi(KIEL, "pid", 1e-3), "pi.tuning", "pid"),
+                         (lambda: discretize(KIEL, 1 / 3000, 1001), "control.dead_time", 1001)]:
         with pytest.raises(ParameterError) as e:
             fn()
         with pytest.raises(ConfigError) as c:

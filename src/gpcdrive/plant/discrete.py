@@ -20,12 +20,19 @@ from gpcdrive import poly
 from gpcdrive.errors import ParameterError, TimebaseError
 from gpcdrive.plant.expm import expm
 from gpcdrive.plant.two_mass import TwoMassParams
-from gpcdrive.validate import check_int, check_positive
+from gpcdrive.schema import Field, check_value, to_config_value
+from gpcdrive.validate import check_positive
+
+DEAD_TIME = Field("int", 1, "current-loop / PWM dead time d of eq. (5)", "samples",
+                  key="control.dead_time", lo=0, hi=1000)
+"""The one declaration of the dead time d (``control.dead_time``; ``Scenario.dead_time``
+holds it with :func:`gpcdrive.schema.shared`)."""
 
 
 def check_dead_time(value: object, field: str = "control.dead_time") -> int:
-    """Return a dead time in samples as int (integer in [0, 1000]), else raise ParameterError."""
-    return check_int(field, value, 0, 1000, "samples")
+    """Return a dead time in samples as int (an integer in :data:`DEAD_TIME`'s range), else
+    raise ParameterError naming ``field``."""
+    return check_value(field, to_config_value(value), DEAD_TIME)
 
 
 @dataclass(frozen=True)

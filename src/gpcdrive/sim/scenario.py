@@ -25,7 +25,8 @@ from typing import Any
 import numpy as np
 
 from gpcdrive.errors import ParameterError
-from gpcdrive.schema import check_fields, param, to_config_value
+from gpcdrive.plant.discrete import DEAD_TIME
+from gpcdrive.schema import check_fields, param, shared, to_config_value
 
 Pairs = tuple[tuple[float, float], ...]
 
@@ -82,8 +83,7 @@ class Scenario:
                               key="sim.load_steps")
     i_max_A: float = param(8.0, "float", "limit of the q-current reference i_sq*", "A",
                            key="control.i_max", lo=0.0, lo_open=True)
-    dead_time: int = param(1, "int", "current-loop / PWM dead time d of eq. (5)", "samples",
-                           key="control.dead_time", lo=0, hi=1000)
+    dead_time: int = shared(DEAD_TIME)  # declared once, in plant/discrete.py
     current_loop: str = param("deadtime", "str", "actuator model", key="sim.current_loop",
                               choices=("deadtime", "first_order"))
     current_bandwidth_hz: float = param(500.0, "float", "bandwidth of the first-order current "

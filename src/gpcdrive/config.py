@@ -256,6 +256,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
                              "samples) or fixed at control.dead_time", "estimate", "config"),
         "current_lag": _choice("estimate", "first-order lag of the closed current loop in "
                                "the fitted model: estimated, or none", "estimate", "none"),
+        "time_refinement": Field("bool", False, "refine the frequency-domain fit by output "
+                                 "error on the time data (docs/identification.md: mixed "
+                                 "effect, off by default)"),
         "validation_fraction": Field("float", 0.2, "share of the record (whole periods if "
                                      "periodic) kept out of the estimation for the NRMSE",
                                      lo=0.0, lo_open=True, hi=0.5),

@@ -125,3 +125,16 @@ def test_identified_config_and_tune_set(realistic_multisine):
     a = ic["analysis"]
     assert a["ratio_min"] <= tp.J_load / res.plant.J_load <= a["ratio_max"]
     assert lo <= tp.c_T / res.plant.c_T <= hi
+
+
+def test_time_refinement_keeps_the_estimate_within_the_targets(realistic_multisine):
+    # ident.time_refinement: output error on the time data from the frequency-domain
+    # estimate; it must lower the estimation-segment NRMSE it minimises and stay on target
+    c_true, data = realistic_multisine
+    res = identify(data, config.load(overrides=["ident.time_refinement=true"]))
+    td = res.fit["time_refinement"]
+    assert td["applied"] and td["nrmse_after"] <= td["nrmse_before"]
+    _within_targets(_errors(res, c_true.plant()))
+    for k in ("J_drive", "J_load", "c_T"):
+        lo, hi = res.ci95[k]
+        assert lo <= getattr(res.plant, k) <= hi

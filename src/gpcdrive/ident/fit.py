@@ -20,6 +20,9 @@
 5. **95 % intervals** from the Jacobian: cov = s² (JᵀJ)⁻¹ with s² the reduced χ² (so model
    error widens them), in log parameters (asymmetric intervals), resonance and antiresonance
    by the delta method;
+   Optionally (``ident.time_refinement``) the estimate is refined by output error on the
+   time data of the estimation segment (:func:`refine_time`); the intervals keep their
+   frequency-domain widths, moved with the estimate;
 6. **validation**: the fitted model driven by the measured i_sq* (whole record), NRMSE of
    w_M on the validation segment after removing a linear trend from both (the integrator's
    drift from the unmodelled friction current).
@@ -367,6 +370,42 @@ def intervals(theta: np.ndarray, cov: np.ndarray, Ts: float) -> dict[str, tuple[
     return out
 
 
+def refine_time(data: ExperimentData, theta: np.ndarray, free: np.ndarray, k_T: float,
+                seg: slice) -> tuple[np.ndarray, dict]:
+    """Output-error refinement on the time data (``ident.time_refinement``).
+
+    From the frequency-domain estimate ``theta``, least squares of the model's speed driven
+    by the measured i_sq* against the measured w_M on the estimation segment ``seg``, a
+    quadratic trend projected out of both (the drift of the unmodelled friction current and
+    the speed loop). Returns the refined vector and ``{applied, nrmse_before, nrmse_after,
+    nfev}`` (NRMSE on ``seg``).
+    """
+    t = data.t_s[seg] - data.t_s[seg][0]
+    Q, _ = np.linalg.qr(np.column_stack([np.ones_like(t), t, t * t]))
+    y = data.w_M_rad_s[seg] - Q @ (Q.T @ data.w_M_rad_s[seg])
+    scale = max(float(np.linalg.norm(y)), 1e-300)
+
+    def resid(x: np.ndarray) -> np.ndarray:
+        th = theta.copy()
+        th[free] = x
+        p, q, lag = plant_of(th, k_T)
+        ym = simulate_output(p, q * data.Ts, data.Ts, data.i_sq_ref_A, lag * data.Ts)[seg]
+        return (ym - Q @ (Q.T @ ym) - y) / scale
+
+    lo, hi = _LO[free], _HI[free]
+    x0 = np.clip(theta[free], lo + 1e-9, hi - 1e-9)
+    before = float(np.linalg.norm(resid(x0)))
+    res = least_squares(resid, x0, bounds=(lo, hi), x_scale="jac", max_nfev=TIME_NFEV)
+    out = theta.copy()
+    out[free] = res.x
+    return out, {"applied": True, "nrmse_before": before,
+                 "nrmse_after": float(np.linalg.norm(res.fun)), "nfev": int(res.nfev)}
+
+
+TIME_NFEV = 60
+"""Model simulations the time-domain refinement may spend."""
+
+
 def validate_time(plant: TwoMassParams, delay_s: float, lag_s: float, data: ExperimentData,
                   seg: slice) -> tuple[float, dict]:
     """NRMSE of w_M on ``seg`` (see module docstring) and the detrended signals."""
@@ -452,6 +491,15 @@ def identify(data: ExperimentData, config: Config) -> IdentResult:
         ci["delay_s"] = (q * Ts, q * Ts)
     if lag_fixed is not None:
         ci["lag_s"] = (0.0, 0.0)
+    td: dict = {"applied": False}
+    if idc["time_refinement"]:
+        est_seg = (slice(est_args["period"], val.start) if "period" in est_args
+                   else slice(est_args["n_est"] // 10, est_args["n_est"]))
+        free = np.array([True, True, True, True, fixed is None, lag_fixed is None])
+        theta, td = refine_time(data, theta, free, config["plant"]["k_T"], est_seg)
+        plant, q, lag = plant_of(theta, config["plant"]["k_T"])
+        # the frequency-domain covariance around the refined estimate (fixed parameters: sd 0)
+        ci = intervals(theta, cov, Ts)
     # coherence around the fitted resonance
     near = band & (np.abs(frf.f_hz / plant.resonance_hz - 1) <= RESONANCE_BAND)
     coh_res = float(np.median(frf.coherence[near])) if near.any() else None
@@ -472,6 +520,7 @@ def identify(data: ExperimentData, config: Config) -> IdentResult:
            "coherence_at_resonance": coh_res, "frf_rel_error_median": float(np.median(rel)),
            "nrmse_validation": nrmse, "fit_pct_validation": 100.0 * (1.0 - nrmse),
            "validation_s": [float(data.t_s[val][0]), float(data.t_s[val][-1])],
-           "dead_time": idc["dead_time"], "current_lag": idc["current_lag"], **sat,
+           "dead_time": idc["dead_time"], "current_lag": idc["current_lag"],
+           "time_refinement": td, **sat,
            "time_s": time.perf_counter() - t0}
     return IdentResult(plant, q * Ts, ci, fit, frf, used, msgs, vsig, Ts, lag * Ts)

@@ -92,11 +92,20 @@ def _check(obj: object, label: str) -> list[str]:
 
 def test_the_checked_sets_are_not_empty():
     assert {"simulate", "Scenario", "design_gpc", "tune", "generate_c"} <= set(EXPORTS)
+    assert len(_module_functions()) >= 10
 
 
 @pytest.mark.parametrize("name", EXPORTS)
 def test_export_has_a_numpydoc_docstring(name):
     problems = _check(_export(name), f"gpcdrive.{name}")
+    assert not problems, "\n".join(problems)
+
+
+@pytest.mark.parametrize("qualname", _module_functions())
+def test_main_module_function_has_a_numpydoc_docstring(qualname):
+    mod_name, name = qualname.split(":")
+    obj = getattr(importlib.import_module(mod_name), name)
+    problems = [p for p in _check(obj, qualname) if "Examples" not in p]
     assert not problems, "\n".join(problems)
 
 

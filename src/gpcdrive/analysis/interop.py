@@ -36,13 +36,35 @@ def _dtf(num: np.ndarray, den: np.ndarray, Ts: float) -> control.TransferFunctio
 
 
 def rst_feedback(rst: RST | GPCDesign) -> control.TransferFunction:
-    """Feedback controller ``C = S/(RΔ)`` (A per rad/s), used with negative feedback."""
+    """Feedback controller ``C = S/(RΔ)`` (A per rad/s), used with negative feedback.
+
+    Parameters
+    ----------
+    rst : RST or GPCDesign
+        The controller (a design's ``.rst``).
+
+    Returns
+    -------
+    control.TransferFunction
+        Discrete, ``dt = Ts``.
+    """
     r = rst.rst if isinstance(rst, GPCDesign) else rst
     return _dtf(r.S, poly.mul(r.R, poly.DELTA), r.Ts)
 
 
 def rst_feedforward(rst: RST | GPCDesign) -> control.TransferFunction:
-    """Reference pre-filter ``F = g T/(RΔ)`` (A per rad/s)."""
+    """Reference pre-filter ``F = g T/(RΔ)`` (A per rad/s).
+
+    Parameters
+    ----------
+    rst : RST or GPCDesign
+        The controller (a design's ``.rst``).
+
+    Returns
+    -------
+    control.TransferFunction
+        Discrete, ``dt = Ts``.
+    """
     r = rst.rst if isinstance(rst, GPCDesign) else rst
     return _dtf(r.reference_gain * r.T, poly.mul(r.R, poly.DELTA), r.Ts)
 
@@ -53,6 +75,18 @@ def closed_loop_reference(rst: RST | GPCDesign,
 
     Built from the polynomials directly: the product of python-control objects would keep the
     common factor RΔA uncancelled (0/0 at z = 1, so e.g. its ``dcgain`` would be meaningless).
+
+    Parameters
+    ----------
+    rst : RST or GPCDesign
+        The controller (a design's ``.rst``).
+    plant : DiscreteModel, optional
+        The plant the loop is closed around (default: the design model).
+
+    Returns
+    -------
+    control.TransferFunction
+        Discrete, ``dt = Ts``; its ``dcgain()`` is 1 (integral action).
     """
     r = rst.rst if isinstance(rst, GPCDesign) else rst
     p = r.model if plant is None else plant

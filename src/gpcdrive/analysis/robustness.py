@@ -49,7 +49,22 @@ def _check_param(param: str) -> str:
 
 def varied_plant(plant: TwoMassParams, param: str, value: float) -> TwoMassParams:
     """``plant`` with ``param`` multiplied by the ratio ``value`` (unchanged for the dead time,
-    which is not a parameter of the continuous plant)."""
+    which is not a parameter of the continuous plant).
+
+    Parameters
+    ----------
+    plant : TwoMassParams
+        The nominal plant.
+    param : str
+        The varied parameter (``"J_load"``, ``"c_T"``, ... or ``"dead_time"``).
+    value : float
+        Its ratio to the nominal value (dead time: samples).
+
+    Returns
+    -------
+    TwoMassParams
+        The varied plant.
+    """
     if _check_param(param) == "dead_time":
         return plant
     r = check_positive("ratio", value)
@@ -60,7 +75,24 @@ def varied_model(design: GPCDesign | RST, plant: TwoMassParams, param: str,
                  value: float) -> DiscreteModel:
     """The real plant's discrete model: ``param`` of ``plant`` times ``value`` (a ratio), or the
     dead time set to ``value`` samples for ``param == "dead_time"``; Ts and (unless varied) d
-    from the design model."""
+    from the design model.
+
+    Parameters
+    ----------
+    design : GPCDesign or RST
+        The fixed controller, designed for the nominal ``plant``.
+    plant : TwoMassParams
+        The nominal plant.
+    param : str
+        The varied parameter (``"J_load"``, ``"c_T"``, ... or ``"dead_time"``).
+    value : float
+        Its ratio to the nominal value (dead time: samples).
+
+    Returns
+    -------
+    DiscreteModel
+        The varied plant, sampled like the design model.
+    """
     m = _rst_of(design).model
     if _check_param(param) == "dead_time":
         return discretize(plant, m.Ts, check_dead_time(value, "dead_time"))
@@ -93,6 +125,22 @@ def resonant_pole_damping(poles: np.ndarray, Ts: float, f_hint_hz: float | None 
     otherwise be taken for it), the one whose damped frequency is nearest to it. Without any
     complex pole the loop has no oscillatory mode: returns ``zeta = 1.0`` (critically or
     over-damped), frequencies 0 and ``z = nan``.
+
+    Parameters
+    ----------
+    poles : array_like
+        Closed-loop poles (z-plane).
+    Ts : float
+        Sampling time (s).
+    f_hint_hz : float, optional
+        Frequency (Hz) the resonant pair's damped frequency should be nearest to.
+    im_tol : float
+        Poles with ``Im z`` at most this are taken as real.
+
+    Returns
+    -------
+    PoleDamping
+        ``zeta``, natural and damped frequency (Hz) and the pole ``z``.
     """
     Ts = check_positive("Ts", Ts)
     p = np.asarray(poles, dtype=complex).ravel()
@@ -260,7 +308,28 @@ def parameter_sweep(design: GPCDesign | RST, plant: TwoMassParams, param: str,
                     values: np.ndarray | list[float], *, n_critical: int = 2,
                     n_freq: int = 2000) -> RobustnessResult:
     """Closed-loop poles of the fixed ``design`` for the real plant ``plant`` with ``param``
-    varied over ``values`` (ratios; dead time in samples). ``plant`` is the nominal plant."""
+    varied over ``values`` (ratios; dead time in samples). ``plant`` is the nominal plant.
+
+    Parameters
+    ----------
+    design : GPCDesign or RST
+        The fixed controller, designed for the nominal ``plant``.
+    plant : TwoMassParams
+        The nominal plant.
+    param : str
+        The varied parameter (``"J_load"``, ``"c_T"``, ... or ``"dead_time"``).
+    values : array_like
+        Ratios to the nominal value (dead time: samples).
+    n_critical : int
+        Number of critical (largest-magnitude) pole branches tracked.
+    n_freq : int
+        Frequency grid of the small-gain margins.
+
+    Returns
+    -------
+    RobustnessResult
+        Poles, max |z|, stability, resonant damping and small-gain margin per value.
+    """
     rst = _rst_of(design)
     vals = np.asarray(values, dtype=float).ravel()
     if vals.size == 0:
@@ -316,7 +385,24 @@ def load_ratio_sweep(design: GPCDesign | RST, plant: TwoMassParams,
 
 def is_stable_at(design: GPCDesign | RST, plant: TwoMassParams, param: str,
                  value: float) -> bool:
-    """Closed loop of the fixed design stable with ``param`` varied to ``value``."""
+    """Closed loop of the fixed design stable with ``param`` varied to ``value``.
+
+    Parameters
+    ----------
+    design : GPCDesign or RST
+        The fixed controller, designed for the nominal ``plant``.
+    plant : TwoMassParams
+        The nominal plant.
+    param : str
+        The varied parameter (``"J_load"``, ``"c_T"``, ... or ``"dead_time"``).
+    value : float
+        Its ratio to the nominal value (dead time: samples).
+
+    Returns
+    -------
+    bool
+        All closed-loop poles inside the unit circle.
+    """
     rst = _rst_of(design)
     return rst.is_stable(varied_model(rst, plant, param, value))
 
@@ -397,7 +483,22 @@ def stability_boundary(design: GPCDesign | RST, plant: TwoMassParams, lo: float,
 
 def max_stable_dead_time(design: GPCDesign | RST, plant: TwoMassParams, d_max: int = 100) -> int:
     """Largest dead time (samples) such that every dead time from the design's d up to it
-    gives a stable loop; ``-1`` if the nominal loop is unstable."""
+    gives a stable loop; ``-1`` if the nominal loop is unstable.
+
+    Parameters
+    ----------
+    design : GPCDesign or RST
+        The fixed controller, designed for the nominal ``plant``.
+    plant : TwoMassParams
+        The nominal plant.
+    d_max : int
+        Largest dead time tried (samples).
+
+    Returns
+    -------
+    int
+        The dead time in samples (``d_max`` if stable up to it).
+    """
     rst = _rst_of(design)
     d_max = check_dead_time(d_max, "d_max")
     best = -1
@@ -427,7 +528,20 @@ class SmallGainResult(NamedTuple):
 
 def multiplicative_uncertainty(nominal: DiscreteModel, real: DiscreteModel,
                                f_hz: np.ndarray) -> np.ndarray:
-    """``Δ_m = (G_real - G_nom) / G_nom`` at ``f_hz`` (Hz), complex."""
+    """``Δ_m = (G_real - G_nom) / G_nom`` at ``f_hz`` (Hz), complex.
+
+    Parameters
+    ----------
+    nominal, real : DiscreteModel
+        The nominal and the real plant model (same ``Ts``).
+    f_hz : ndarray
+        Frequencies (Hz).
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex Δ_m, one value per frequency.
+    """
     nominal.check_timebase(real.Ts)
     z = np.exp(2j * np.pi * np.asarray(f_hz, dtype=float) * nominal.Ts)
     g_n = poly.evaluate(nominal.num, z) / poly.evaluate(nominal.A, z)
@@ -443,6 +557,22 @@ def small_gain_margin(rst: RST, real: DiscreteModel, nominal: DiscreteModel | No
     ``Δ_m T_comp = (G_real - G_nom) C/(1 + G_nom C)`` is evaluated in the cancelled form
     ``(num_r A_n - num_n A_r) S / (A_r P_n)`` so the nominal antiresonance zeros (nearly on the
     unit circle) do not amplify rounding errors.
+
+    Parameters
+    ----------
+    rst : RST
+        The controller.
+    real : DiscreteModel
+        The plant variant.
+    nominal : DiscreteModel, optional
+        The nominal plant (default ``rst.model``).
+    n_freq : int
+        Frequency grid size.
+
+    Returns
+    -------
+    SmallGainResult
+        The margin and where it is attained.
     """
     nom = rst.model if nominal is None else nominal
     nom.check_timebase(real.Ts)

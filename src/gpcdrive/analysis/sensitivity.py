@@ -47,7 +47,20 @@ STANDARD_NAMES: tuple[str, ...] = ("S", "T_comp", "CS")
 def sensitivity_polynomials(rst: RST, plant: DiscreteModel | None = None
                             ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Numerators (ascending powers of z^-1) of every function in :data:`NAMES` and the common
-    denominator ``P = R ΔA + z^-(d+1) B S`` (= ``rst.characteristic_polynomial(plant)``)."""
+    denominator ``P = R ΔA + z^-(d+1) B S`` (= ``rst.characteristic_polynomial(plant)``).
+
+    Parameters
+    ----------
+    rst : RST
+        The controller.
+    plant : DiscreteModel, optional
+        The plant (default ``rst.model``).
+
+    Returns
+    -------
+    tuple
+        ``({name: numerator}, P)``.
+    """
     p = rst.model if plant is None else plant
     P = rst.characteristic_polynomial(p)
     RdA = poly.mul(rst.R, poly.DELTA, p.A)
@@ -89,7 +102,22 @@ def _evaluate(base: dict[str, np.ndarray], z: np.ndarray) -> dict[str, np.ndarra
 
 def frequency_grid(Ts: float, n_freq: int = 2000, f_min_hz: float | None = None) -> np.ndarray:
     """Logarithmic grid of ``n_freq`` frequencies (Hz) from ``f_min_hz`` (default Nyquist/10^4)
-    to the Nyquist frequency ``1/(2 Ts)`` inclusive."""
+    to the Nyquist frequency ``1/(2 Ts)`` inclusive.
+
+    Parameters
+    ----------
+    Ts : float
+        Sampling time (s).
+    n_freq : int
+        Number of frequencies.
+    f_min_hz : float, optional
+        Lowest frequency (Hz).
+
+    Returns
+    -------
+    numpy.ndarray
+        Frequencies (Hz), increasing.
+    """
     if isinstance(n_freq, bool) or not isinstance(n_freq, int | np.integer) or n_freq < 2:
         raise ParameterError("analysis.freq_points", n_freq, "an integer >= 2")
     f_nyq = 0.5 / Ts

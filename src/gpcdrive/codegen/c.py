@@ -79,7 +79,18 @@ class CCode:
 
 
 def check_prefix(prefix: object) -> str:
-    """A valid C identifier prefix (letter first, letters/digits/_, at most 31 chars)."""
+    """A valid C identifier prefix (letter first, letters/digits/_, at most 31 chars).
+
+    Parameters
+    ----------
+    prefix : object
+        The prefix as given (``--prefix``).
+
+    Returns
+    -------
+    str
+        The prefix; else :class:`ParameterError`.
+    """
     if not isinstance(prefix, str) or not _IDENT.match(prefix) or prefix in _C_KEYWORDS:
         raise ParameterError("--prefix", prefix,
                              "a C identifier: a letter, then up to 30 letters, digits or '_'")
@@ -87,7 +98,18 @@ def check_prefix(prefix: object) -> str:
 
 
 def check_real(real: object) -> str:
-    """``double`` or ``float``."""
+    """``double`` or ``float``.
+
+    Parameters
+    ----------
+    real : object
+        The working precision as given.
+
+    Returns
+    -------
+    str
+        ``"double"`` or ``"float"``; else :class:`ParameterError`.
+    """
     if real not in REALS:
         raise ParameterError("--float", real, "one of 'double', 'float'")
     return str(real)

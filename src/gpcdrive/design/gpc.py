@@ -356,7 +356,22 @@ class _Series:
 
 
 def prediction_matrix(g: np.ndarray, N1: int, N2: int, N_u: int) -> np.ndarray:
-    """Forced-response matrix: row j (= N1..N2), column k (= 0..N_u-1) holds g_{j-1-k}."""
+    """Forced-response matrix: row j (= N1..N2), column k (= 0..N_u-1) holds g_{j-1-k}.
+
+    Parameters
+    ----------
+    g : ndarray
+        Step-response coefficients g_0, g_1, ... (at least N2 of them).
+    N1, N2 : int
+        Cost horizons.
+    N_u : int
+        Control horizon.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(N2 - N1 + 1, N_u)``.
+    """
     j = np.arange(N1, N2 + 1)[:, None]
     k = np.arange(N_u)[None, :]
     idx = j - 1 - k
@@ -365,7 +380,26 @@ def prediction_matrix(g: np.ndarray, N1: int, N2: int, N_u: int) -> np.ndarray:
 
 def gain_vector(g: np.ndarray, N1: int, N2: int, N_u: int, delta: np.ndarray,
                 lam: np.ndarray) -> np.ndarray:
-    """First row of ``(GᵀδG + λ)^-1 Gᵀδ``: the receding-horizon gain K of eq. (10)."""
+    """First row of ``(GᵀδG + λ)^-1 Gᵀδ``: the receding-horizon gain K of eq. (10).
+
+    Parameters
+    ----------
+    g : ndarray
+        Step-response coefficients g_0, g_1, ... (at least N2 of them).
+    N1, N2 : int
+        Cost horizons.
+    N_u : int
+        Control horizon.
+    delta : ndarray
+        Command weights δ(j), j = N1..N2.
+    lam : ndarray
+        Control weights λ(j), j = 1..N_u.
+
+    Returns
+    -------
+    numpy.ndarray
+        K, shape ``(N2 - N1 + 1,)``.
+    """
     if N_u == 1:
         gc = g[N1 - 1 : N2]
         return delta * gc / (float(np.sum(delta * gc * gc)) + lam[0])

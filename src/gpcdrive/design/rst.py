@@ -28,7 +28,20 @@ from gpcdrive.plant.discrete import DiscreteModel
 
 
 def closed_loop_polynomial(R: np.ndarray, S: np.ndarray, plant: DiscreteModel) -> np.ndarray:
-    """``R ΔA + z^-(d+1) B S`` for the plant model ``plant`` (ascending powers of z^-1)."""
+    """``R ΔA + z^-(d+1) B S`` for the plant model ``plant`` (ascending powers of z^-1).
+
+    Parameters
+    ----------
+    R, S : ndarray
+        Controller polynomials in z^-1.
+    plant : DiscreteModel
+        The plant model.
+
+    Returns
+    -------
+    numpy.ndarray
+        The characteristic polynomial P; its roots are the closed-loop poles.
+    """
     return poly.add(poly.mul(R, poly.DELTA, plant.A), poly.mul(plant.num, S))
 
 

@@ -31,7 +31,25 @@ holds it with :func:`gpcdrive.schema.shared`)."""
 
 def check_dead_time(value: object, field: str = "control.dead_time") -> int:
     """Return a dead time in samples as int (an integer in :data:`DEAD_TIME`'s range), else
-    raise ParameterError naming ``field``."""
+    raise ParameterError naming ``field``.
+
+    Parameters
+    ----------
+    value : object
+        The dead time as given.
+    field : str
+        The key or argument named in the error.
+
+    Returns
+    -------
+    int
+        The dead time (samples).
+
+    Examples
+    --------
+    >>> check_dead_time(2.0), check_dead_time(1)
+    (2, 1)
+    """
     return check_value(field, to_config_value(value), DEAD_TIME)
 
 
@@ -134,6 +152,13 @@ def check_sampling(plant: TwoMassParams, Ts: float) -> None:
     """Refuse plant/sampling combinations whose sampled model is not representable in double
     precision, naming the config keys and their values (raises :class:`ParameterError`).
 
+    Parameters
+    ----------
+    plant : TwoMassParams
+        The continuous plant.
+    Ts : float
+        Sampling time (s).
+
     Examples
     --------
     >>> check_sampling(TwoMassParams.kiel2010(), 1 / 3000)   # fine: |s|·Ts = 0.08
@@ -224,6 +249,22 @@ def discretize_with_current_lag(plant: TwoMassParams, Ts: float, d: int,
 
     A(z^-1) holds the exact poles ``1, exp(s_res Ts), exp(-Ts/τ)``; B(z^-1) follows from the
     Markov parameters of the matrix-exponential ZOH, as in :func:`discretize`.
+
+    Parameters
+    ----------
+    plant : TwoMassParams
+        The continuous two-mass plant.
+    Ts : float
+        Sampling time (s).
+    d : int
+        Dead time (samples).
+    tau_s : float
+        Time constant of the current loop (s), > 0.
+
+    Returns
+    -------
+    DiscreteModel
+        The fourth-order model.
 
     Examples
     --------

@@ -84,7 +84,18 @@ class PackedRun:
 
 def excitation_array(excitation: np.ndarray | None) -> np.ndarray:
     """``excitation`` as a contiguous 1-D float64 array (empty for None); raises
-    :class:`ParameterError` unless 1-D and finite."""
+    :class:`ParameterError` unless 1-D and finite.
+
+    Parameters
+    ----------
+    excitation : array_like or None
+        Per-period excitation (A).
+
+    Returns
+    -------
+    numpy.ndarray
+        Contiguous float64, 1-D.
+    """
     if excitation is None:
         return np.zeros(0)
     r = np.ascontiguousarray(excitation, dtype=np.float64)
@@ -99,6 +110,22 @@ def pack_two_mass(plant: TwoMassParams | NonlinearTwoMass, controller: Controlle
     """Pack the kernel arguments of a two-mass run (see module docstring); ``excitation``
     (A, one value per period from k = 0) is added to the speed controller's output
     (identification experiments).
+
+    Parameters
+    ----------
+    plant : TwoMassParams or NonlinearTwoMass
+        The two-mass plant (backlash and friction with NonlinearTwoMass).
+    controller : GPCDesign, RST or PIController
+        The speed controller.
+    scenario : Scenario
+        The run.
+    excitation : ndarray, optional
+        Added to the speed controller's output, one value per period from k = 0 (A).
+
+    Returns
+    -------
+    PackedRun
+        The kernel arguments; ``.run()`` runs the kernel.
 
     Examples
     --------
@@ -129,7 +156,20 @@ def pack_two_mass(plant: TwoMassParams | NonlinearTwoMass, controller: Controlle
 
 def run_record(plant: Plant, scenario: Scenario) -> dict[str, dict[str, Any]]:
     """Configuration-shaped provenance of an object-level run (``SimulationResult.config``):
-    the scenario's keys and the mechanics' ``[plant]`` keys."""
+    the scenario's keys and the mechanics' ``[plant]`` keys.
+
+    Parameters
+    ----------
+    plant : TwoMassParams, NonlinearTwoMass or FOCDrive
+        The simulated plant.
+    scenario : Scenario
+        The run.
+
+    Returns
+    -------
+    dict
+        ``{section: {key: value}}`` like a configuration.
+    """
     rec = scenario.record()
     mech = plant.mechanics if isinstance(plant, FOCDrive) else as_mechanics(plant)
     p = mech.params
@@ -145,7 +185,24 @@ def run_record(plant: Plant, scenario: Scenario) -> dict[str, dict[str, Any]]:
 def simulate_two_mass(plant: TwoMassParams | NonlinearTwoMass, controller: Controller,
                       scenario: Scenario, excitation: np.ndarray | None = None
                       ) -> SimulationResult:
-    """Closed-loop run of a two-mass plant (see :func:`simulate`)."""
+    """Closed-loop run of a two-mass plant (see :func:`simulate`).
+
+    Parameters
+    ----------
+    plant : TwoMassParams or NonlinearTwoMass
+        The two-mass plant (backlash and friction with NonlinearTwoMass).
+    controller : GPCDesign, RST or PIController
+        The speed controller.
+    scenario : Scenario
+        The run.
+    excitation : ndarray, optional
+        Added to the speed controller's output, one value per period from k = 0 (A).
+
+    Returns
+    -------
+    SimulationResult
+        The recorded signals.
+    """
     run = pack_two_mass(plant, controller, scenario, excitation)
     out = run.run()
     sig = dict(zip(sk.SIGNAL_NAMES, out, strict=True))

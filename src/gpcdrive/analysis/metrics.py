@@ -82,18 +82,29 @@ def _crossing_time(t: np.ndarray, w: np.ndarray, i: int, sgn: float, w_prev: flo
 def _window_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray,
                     i_sq_ref: np.ndarray, t_step: float, w_prev: float, w_new: float,
                     stable_tol_pct: float, window_s: float | None = None) -> dict[str, Any]:
-    """Metrics of one window (all samples of the arrays): the raw figures from one pass of
-    :func:`gpcdrive.analysis.metrics_kernel.window_stats`, the formulas here."""
+    """Metrics of one window (all samples of the arrays)."""
+    from gpcdrive.analysis import metrics_kernel as mk  # numba: lazy
+
+    delta = w_new - w_prev
+    sgn = 1.0 if delta > 0 else -1.0
+    tol = stable_tol_pct / 100 * (abs(delta) if delta != 0.0 else 1.0)
+    s = np.empty(mk.N_WINDOW_STATS)
+    mk.window_stats(w_ref, w, M_shaft, i_sq_ref, 0, t.size, w_prev, w_new, sgn, tol,
+                    DECAY_FACTOR, 0.02 * abs(delta), 0.1 * abs(delta), 0.9 * abs(delta), s)
+    return _window_dict(t, w, s, t_step, w_prev, w_new, window_s)
+
+
+def _window_dict(t: np.ndarray, w: np.ndarray, s: np.ndarray, t_step: float, w_prev: float,
+                 w_new: float, window_s: float | None) -> dict[str, Any]:
+    """The metrics of one window (samples ``t``, ``w``) from its raw figures ``s``
+    (:func:`gpcdrive.analysis.metrics_kernel.window_stats`): the formulas of the module
+    docstring."""
     from gpcdrive.analysis import metrics_kernel as mk  # numba: lazy
 
     n = t.size
     dt = float(t[1] - t[0]) if n > 1 else 0.0
     delta = w_new - w_prev
     sgn = 1.0 if delta > 0 else -1.0
-    tol = stable_tol_pct / 100 * (abs(delta) if delta != 0.0 else 1.0)
-    s = np.empty(mk.N_WINDOW_STATS)
-    mk.window_stats(w_ref, w, M_shaft, i_sq_ref, 0, n, w_prev, w_new, sgn, tol, DECAY_FACTOR,
-                    0.02 * abs(delta), 0.1 * abs(delta), 0.9 * abs(delta), s)
     finite = bool(s[mk.W_FINITE])
     m: dict[str, Any] = {
         "t_step_s": t_step, "w_from": w_prev, "w_to": w_new,
@@ -152,23 +163,27 @@ def step_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.nd
     from gpcdrive.analysis import metrics_kernel as mk  # numba: lazy
 
     t, w_ref, w, M_shaft, i_sq_ref = (_f64(a) for a in (t, w_ref, w, M_shaft, i_sq_ref))
+    st = [(float(a), float(b)) for a, b in steps]
+    if not st:
+        return []
+    S = np.empty((len(st), mk.N_STEP_STATS))
+    mk.steps_stats(t, w_ref, w, M_shaft, i_sq_ref, np.array([a for a, _ in st]),
+                   np.array([b for _, b in st]), float(w0), float(stable_tol_pct),
+                   DECAY_FACTOR, S)
     out = []
     w_prev = float(w0)
-    st = [(float(a), float(b)) for a, b in steps]
     for j, (ts, wn) in enumerate(st):
         t_next = st[j + 1][0] if j + 1 < len(st) else math.inf
-        lo, hi, count = mk.window_bounds(t, ts - 1e-9 * (t[1] - t[0] if t.size > 1 else 1.0),
-                                         t_next - 1e-12)
-        if count == 0:
-            w_prev = wn
-            continue
-        if count == hi - lo:  # one slice (t increasing): views, no copies
-            win = (t[lo:hi], w_ref[lo:hi], w[lo:hi], M_shaft[lo:hi], i_sq_ref[lo:hi])
-        else:
-            sel = (t >= ts - 1e-9 * (t[1] - t[0] if t.size > 1 else 1.0)) & (t < t_next - 1e-12)
-            win = (t[sel], w_ref[sel], w[sel], M_shaft[sel], i_sq_ref[sel])
+        lo, hi, count = int(S[j, mk.S_LO]), int(S[j, mk.S_HI]), int(S[j, mk.S_COUNT])
         end = t_next if math.isfinite(t_next) else float(t[-1])
-        out.append(_window_metrics(*win, ts, w_prev, wn, stable_tol_pct, end - ts))
+        if count == 0:
+            pass
+        elif count == hi - lo:  # one slice (t increasing): figures computed above
+            out.append(_window_dict(t[lo:hi], w[lo:hi], S[j], ts, w_prev, wn, end - ts))
+        else:  # t not increasing: the samples of the mask, copied
+            sel = (t >= ts - 1e-9 * (t[1] - t[0] if t.size > 1 else 1.0)) & (t < t_next - 1e-12)
+            out.append(_window_metrics(t[sel], w_ref[sel], w[sel], M_shaft[sel], i_sq_ref[sel],
+                                       ts, w_prev, wn, stable_tol_pct, end - ts))
         w_prev = wn
     return out
 
@@ -232,8 +247,8 @@ def run_metrics(result: Any, stable_tol_pct: float = 10.0) -> dict[str, Any]:
                  _f64(result.M_shaft), _f64(result.i_sq_ref), rs)
     finite = bool(rs[0])
     if not per:  # no reference step: judge the whole run against w0
-        per_eval = [_window_metrics(*(_f64(a) for a in (result.t, result.w_ref, result.w_drive,
-                                                         result.M_shaft, result.i_sq_ref)),
+        per_eval = [_window_metrics(_f64(result.t), _f64(result.w_ref), _f64(result.w_drive),
+                                    _f64(result.M_shaft), _f64(result.i_sq_ref),
                                     float(result.t[0]), float(w0), float(w0), stable_tol_pct)]
     else:
         per_eval = per

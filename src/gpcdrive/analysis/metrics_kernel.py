@@ -227,3 +227,46 @@ def run_stats(w_ref: np.ndarray, w_drive: np.ndarray, w_load: np.ndarray,
     out[1] = pm
     out[2] = pi
     out[3] = abs_diff_sum(w_ref, w_drive, 0, n)
+
+
+# layout of a row of steps_stats: the window's bounds, then the W_* figures
+S_LO, S_HI, S_COUNT = N_WINDOW_STATS, N_WINDOW_STATS + 1, N_WINDOW_STATS + 2
+N_STEP_STATS = N_WINDOW_STATS + 3
+
+
+@njit(cache=True)
+def steps_stats(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray,
+                i_sq_ref: np.ndarray, step_t: np.ndarray, step_w: np.ndarray, w0: float,
+                tol_pct: float, decay: float, out: np.ndarray) -> None:
+    """Every step's window (``metrics.step_metrics``'s masks: ``t_j - 1e-9 dt <= t <
+    t_{j+1} - 1e-12``) and, where it is one slice, its raw figures: row j of ``out``
+    (layout ``W_*``, ``S_LO``, ``S_HI``, ``S_COUNT``) — one call per run."""
+    dt = t[1] - t[0] if t.size > 1 else 1.0
+    increasing = True  # non-decreasing (and no nan): the masks are slices, found by bisection
+    for i in range(1, t.size):
+        if not t[i] >= t[i - 1]:
+            increasing = False
+            break
+    w_prev = w0
+    k = step_t.size
+    for j in range(k):
+        ts = step_t[j]
+        wn = step_w[j]
+        t_next = step_t[j + 1] if j + 1 < k else np.inf
+        if increasing and t.size > 0 and t[0] == t[0]:
+            lo = np.searchsorted(t, ts - 1e-9 * dt, side="left")  # first t >= t_lo
+            hi = np.searchsorted(t, t_next - 1e-12, side="left")  # first t >= t_hi
+            hi = max(hi, lo)
+            count = hi - lo
+        else:
+            lo, hi, count = window_bounds(t, ts - 1e-9 * dt, t_next - 1e-12)
+        out[j, S_LO] = lo
+        out[j, S_HI] = hi
+        out[j, S_COUNT] = count
+        if count > 0 and count == hi - lo:
+            delta = wn - w_prev
+            sgn = 1.0 if delta > 0 else -1.0
+            tol = tol_pct / 100 * (abs(delta) if delta != 0.0 else 1.0)
+            window_stats(w_ref, w, M_shaft, i_sq_ref, lo, hi, w_prev, wn, sgn, tol, decay,
+                         0.02 * abs(delta), 0.1 * abs(delta), 0.9 * abs(delta), out[j])
+        w_prev = wn

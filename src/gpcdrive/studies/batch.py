@@ -102,10 +102,11 @@ def scenario_config(base_data: Mapping[str, Any], overrides: Mapping[str, Any]) 
 
 
 def _design_key(c: Config) -> str:
+    """Everything a design depends on, as text (``repr``: floats round-trip exactly, so two
+    keys are equal only for equal values; cheaper than ``json.dumps``)."""
     p = c["plant"]
-    return json.dumps([[p[k] for k in ("J_drive", "J_load", "c_T", "d_T", "k_T")],
-                       c["control"]["fs"], c["control"]["dead_time"], c["gpc"]],
-                      sort_keys=True)
+    return repr(([p[k] for k in ("J_drive", "J_load", "c_T", "d_T", "k_T")],
+                 c["control"]["fs"], c["control"]["dead_time"], sorted(c["gpc"].items())))
 
 
 def cached_design(c: Config) -> GPCDesign:

@@ -179,3 +179,24 @@ def test_config_stays_light():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, timeout=60).stdout.strip()
     assert out == "False"
+
+
+def test_foc_drive_and_foc_settings_share_one_declaration():
+    # the R-FOC settings (control layer) declare the [drive] keys the drive object holds
+    from gpcdrive.control.foc_settings import FOCSettings
+    from gpcdrive.schema import spec_of
+
+    shared = ["U_dc", "psi_ref", "current_bandwidth_hz", "flux_bandwidth_hz", "pwm_delay",
+              "delay_compensation", "decoupling"]
+    for name in shared:
+        assert spec_of(FOCDrive, name) is spec_of(FOCSettings, name)
+        assert getattr(FOCSettings(), name) == getattr(FOCDrive(NonlinearTwoMass(KIEL)), name)
+    s_max = spec_of(FOCDrive, "i_s_max")  # optional on the drive (None: control.i_max)
+    assert s_max == dataclasses.replace(spec_of(FOCSettings, "i_s_max"), default=None,
+                                        optional=True)
+    for name, bad in [("U_dc", 0.0), ("pwm_delay", 5), ("i_s_max", -1.0)]:
+        with pytest.raises(ParameterError) as via_settings:
+            FOCSettings(**{name: bad})
+        with pytest.raises(ConfigError) as via_config:
+            BASE.with_overrides({f"drive.{name}": bad})
+        assert str(via_settings.value) == str(via_config.value)

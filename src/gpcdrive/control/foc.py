@@ -40,11 +40,11 @@ realised-output anti-windup; the same "update with the limited value" rule as eq
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
+from gpcdrive.control.foc_settings import FOCSettings  # noqa: F401  (re-exported)
 from gpcdrive.errors import ParameterError
 from gpcdrive.plant.induction import InductionMachineParams
 from gpcdrive.validate import check_positive
@@ -57,58 +57,6 @@ N_FOC = 18
 (FS_PSI_A, FS_PSI_B, FS_THETA, FS_PSI, FS_W_S, FS_W_M, FS_I_A, FS_I_B, FS_I_D, FS_I_Q,
  FS_UI_D, FS_UI_Q, FS_UI_PSI, FS_ID_REF, FS_IQ_REF, FS_IQ_LIM, FS_U_D, FS_U_Q, FS_U_SAT) = range(19)
 FOC_STATE_SIZE = 19
-
-
-@dataclass(frozen=True)
-class FOCSettings:
-    """Settings of the R-FOC loops.
-
-    Parameters
-    ----------
-    current_bandwidth_hz : float
-        Designed -3 dB bandwidth of the closed PI current loops (Hz), see
-        :func:`current_loop_gain`.
-    flux_bandwidth_hz : float
-        Double closed-loop pole α_ψ / 2π of the I-P flux loop (Hz).
-    psi_ref : float
-        Rotor-flux reference Ψ_R* (Vs).
-    i_s_max : float
-        Total stator-current limit i_S,max (A, peak / space-vector magnitude).
-    i_q_max : float
-        Additional limit of the q-current reference (A); default: i_s_max.
-    U_dc : float
-        DC-link voltage (V); voltage limit U_dc/√3.
-    pwm_delay : int
-        PWM update / sampling delay (control periods, 0..4).
-    delay_compensation : bool
-        Advance the inverse-Park angle by (pwm_delay + ½) ω̂_s T_s.
-    decoupling : bool
-        Feed forward the cross-coupling and back-EMF voltages.
-    """
-
-    current_bandwidth_hz: float = 200.0
-    flux_bandwidth_hz: float = 5.0
-    psi_ref: float = 0.6
-    i_s_max: float = 8.0
-    i_q_max: float | None = None
-    U_dc: float = 565.0
-    pwm_delay: int = 1
-    delay_compensation: bool = True
-    decoupling: bool = True
-
-    def __post_init__(self) -> None:
-        for name in ("current_bandwidth_hz", "flux_bandwidth_hz", "psi_ref", "i_s_max", "U_dc"):
-            object.__setattr__(self, name, check_positive(f"drive.{name}", getattr(self, name)))
-        if self.i_q_max is not None:
-            object.__setattr__(self, "i_q_max", check_positive("control.i_max", self.i_q_max))
-        d = self.pwm_delay
-        if isinstance(d, bool) or not isinstance(d, int) or not 0 <= d <= 4:
-            raise ParameterError("drive.pwm_delay", d, "an integer in [0, 4] (periods)")
-
-    @property
-    def U_max(self) -> float:
-        """Voltage-vector limit U_dc / √3 (V), the linear range of space-vector PWM."""
-        return self.U_dc / math.sqrt(3.0)
 
 
 H_PEAK_MAX = 10.0 ** (0.75 / 20.0)

@@ -7,17 +7,16 @@ Simulated by :func:`gpcdrive.sim.foc_sim.simulate_foc` (through
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+from gpcdrive.control.foc_settings import FOCSettings
 from gpcdrive.errors import ParameterError
 from gpcdrive.plant.machine import InductionMachineParams
 from gpcdrive.plant.nonlinear import NonlinearTwoMass
 from gpcdrive.plant.two_mass import TwoMassParams
-from gpcdrive.schema import check_fields, param
-
-if TYPE_CHECKING:
-    from gpcdrive.control.foc import FOCSettings
+from gpcdrive.schema import check_fields, param, shared, spec_of
 
 
 def _pos(default: float | None, doc: str, unit: str, key: str, **kw: Any) -> Any:
@@ -26,6 +25,13 @@ def _pos(default: float | None, doc: str, unit: str, key: str, **kw: Any) -> Any
 
 def _flag(default: bool, doc: str, key: str) -> Any:
     return param(default, "bool", doc, key=f"drive.{key}")
+
+
+def _same(name: str, **changes: Any) -> Any:
+    """The declaration of :class:`~gpcdrive.control.foc_settings.FOCSettings` field ``name``
+    (with ``changes``, e.g. an optional ``i_s_max``)."""
+    f = spec_of(FOCSettings, name)
+    return shared(dataclasses.replace(f, **changes) if changes else f)
 
 
 @dataclass(frozen=True)
@@ -64,28 +70,19 @@ class FOCDrive:
 
     mechanics: NonlinearTwoMass
     machine: InductionMachineParams = field(default_factory=InductionMachineParams.kiel_5p5kw)
-    U_dc: float = _pos(565.0, "DC-link voltage of the averaged VSI (paper's operating point)",
-                       "V", "U_dc")
-    psi_ref: float = _pos(0.6, "rotor-flux reference Psi_R* (T-circuit rotor flux)", "Vs",
-                          "psi_ref")
-    i_s_max: float | None = _pos(None, "total stator-current limit i_S,max (default: "
-                                 "control.i_max); i_sq is limited to sqrt(i_S,max^2 - "
-                                 "i_sd*^2)", "A", "i_s_max", optional=True)
-    current_bandwidth_hz: float = _pos(200.0, "designed -3 dB bandwidth of the closed PI "
-                                       "current loops (discrete design, no overshoot up to "
-                                       "0.073 fs)", "Hz", "current_bandwidth_hz")
-    flux_bandwidth_hz: float = _pos(5.0, "double closed-loop pole -2 pi f of the I-P flux "
-                                    "loop", "Hz", "flux_bandwidth_hz")
-    pwm_delay: int = param(1, "int", "PWM update / sampling delay of the inverter", "periods",
-                           key="drive.pwm_delay", lo=0, hi=4)
+    # the fields the R-FOC settings share: declared once, on FOCSettings (control layer)
+    U_dc: float = _same("U_dc")
+    psi_ref: float = _same("psi_ref")
+    i_s_max: float | None = _same("i_s_max", default=None, optional=True)  # None: i_max
+    current_bandwidth_hz: float = _same("current_bandwidth_hz")
+    flux_bandwidth_hz: float = _same("flux_bandwidth_hz")
+    pwm_delay: int = _same("pwm_delay")
     pwm: str = param("averaged", "str", "inverter model: averaged VSI (voltage vector held "
                      "over the period) or carrier-comparison PWM (7 switching segments per "
                      "period, switching frequency = control.fs)", key="drive.pwm",
                      choices=("averaged", "carrier"))
-    delay_compensation: bool = _flag(True, "advance the inverse-Park angle by (pwm_delay + "
-                                     "1/2) w_s Ts", "delay_compensation")
-    decoupling: bool = _flag(True, "feed forward cross-coupling and back-EMF voltages",
-                             "decoupling")
+    delay_compensation: bool = _same("delay_compensation")
+    decoupling: bool = _same("decoupling")
     start_magnetised: bool = _flag(True, "start with the rotor flux at psi_ref (else from "
                                    "zero flux)", "start_magnetised")
     est_R_r_ratio: float = _pos(1.0, "estimator's R_r / machine's R_r (parameter mismatch)",
@@ -114,9 +111,8 @@ class FOCDrive:
         return m.replace(R_r=m.R_r * self.est_R_r_ratio, L_m=m.L_m * self.est_L_m_ratio)
 
     def foc_settings(self, i_max_A: float) -> FOCSettings:
-        """:class:`~gpcdrive.control.foc.FOCSettings` with the speed loop's limit i_max_A."""
-        from gpcdrive.control.foc import FOCSettings  # noqa: PLC0415  (numba kernels)
-
+        """:class:`~gpcdrive.control.foc_settings.FOCSettings` with the speed loop's limit
+        i_max_A."""
         return FOCSettings(
             current_bandwidth_hz=self.current_bandwidth_hz,
             flux_bandwidth_hz=self.flux_bandwidth_hz, psi_ref=self.psi_ref,

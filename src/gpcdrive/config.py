@@ -351,8 +351,8 @@ def validate_overrides(data: Mapping[str, Mapping[str, Any]],
     the changed keys and the cross-field rules (the fast path of batch runs: same result,
     same errors).
 
-    Example
-    -------
+    Examples
+    --------
     >>> base = validate({})
     >>> validate_overrides(base, {"gpc.Np": 300})["gpc"]["Np"]
     300

@@ -28,8 +28,8 @@ def jsonable(x: Any) -> Any:
     any
         The same structure made of dict, list, str, int, float, bool and None.
 
-    Example
-    -------
+    Examples
+    --------
     >>> jsonable({"a": np.array([1.0, np.inf]), "z": 1 + 2j})
     {'a': [1.0, None], 'z': [1.0, 2.0]}
     """
@@ -64,8 +64,8 @@ def dumps(obj: Any) -> str:
     str
         Compact JSON; never contains NaN or Infinity.
 
-    Example
-    -------
+    Examples
+    --------
     >>> dumps({"x": np.float64(0.5)})
     '{"x": 0.5}'
     """

@@ -34,8 +34,8 @@ BODE_POINTS = 400
 def design_json(c: Config) -> dict[str, Any]:
     """The object ``gpcdrive design --json`` prints for configuration ``c``.
 
-    Example
-    -------
+    Examples
+    --------
     >>> from gpcdrive import config
     >>> design_json(config.load())["stable"]
     True
@@ -46,8 +46,8 @@ def design_json(c: Config) -> dict[str, Any]:
 def simulate_json(c: Config) -> dict[str, Any]:
     """The object ``gpcdrive simulate --json`` prints for ``c`` (no ``--out``: no files).
 
-    Example
-    -------
+    Examples
+    --------
     >>> from gpcdrive import config
     >>> simulate_json(config.load())["files"]
     []
@@ -90,8 +90,8 @@ def pole_band(c: Config, d: Any) -> dict[str, Any]:
     (``analysis.ratio_min .. ratio_max``, ``ratio_points``) and for ``sim.J_load_ratio``,
     with the worst pole magnitude and resonant damping ratio over the set.
 
-    Example
-    -------
+    Examples
+    --------
     >>> c = cfg.load()
     >>> band = pole_band(c, c.design())
     >>> len(band["band"]) == c["analysis"]["ratio_points"]
@@ -135,8 +135,8 @@ def views(c: Config, pi_overlay: bool = False) -> dict[str, Any]:
         None), ``poles`` (nominal, simulated ratio, the band over the J_load set),
         ``bode`` (``f_hz`` and ``|S_G|, |S_un|, |S_yn|`` in dB), ``server_ms``.
 
-    Example
-    -------
+    Examples
+    --------
     >>> from gpcdrive import config
     >>> v = views(config.load())
     >>> v["figures"]["max_pole_magnitude"] == v["design"]["max_pole_magnitude"]
@@ -196,8 +196,8 @@ def c_code(c: Config) -> dict[str, str]:
     """Generated C files ``{file name: text}`` of the design of ``c`` (double precision),
     as ``gpcdrive codegen --out DIR`` writes them.
 
-    Example
-    -------
+    Examples
+    --------
     >>> from gpcdrive import config
     >>> sorted(c_code(config.load()))
     ['gpc.c', 'gpc.h']

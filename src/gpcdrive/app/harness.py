@@ -56,8 +56,8 @@ def running_app(*args: str, timeout_s: float = 60.0) -> Iterator[dict[str, Any]]
         ``url`` (ends in ``/``), ``process`` (the Popen), ``output`` (list of the lines it
         printed, filled while it runs).
 
-    Example
-    -------
+    Examples
+    --------
     >>> with running_app() as app:                                     # doctest: +SKIP
     ...     urllib.request.urlopen(app["url"] + "api/design").status
     200

@@ -91,8 +91,8 @@ def control_spec(ctl: Control, base: cfg.Config) -> dict[str, Any]:
         ``key, label, group, kind, unit, doc, allowed, min, max, min_open, max_open,
         optional, choices, value, slider`` (``slider``: ``{lo, hi, scale}`` or None).
 
-    Example
-    -------
+    Examples
+    --------
     >>> control_spec(CONTROLS[0], cfg.load())["max"]
     1000000.0
     """
@@ -136,8 +136,8 @@ def load_config(base: Mapping[str, Any], overrides: Iterable[tuple[str, str]]) -
     -------
     Config
 
-    Example
-    -------
+    Examples
+    --------
     >>> load_config(read_base(None), [("gpc.Np", "300")])["gpc"]["Np"]
     300
     """

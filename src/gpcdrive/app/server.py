@@ -79,8 +79,8 @@ def create_app(config_path: str | Path | None = None) -> Starlette:
     -------
     Starlette
 
-    Example
-    -------
+    Examples
+    --------
     >>> app = create_app()
     >>> sorted(r.path for r in app.routes)[:2]
     ['/', '/api/codegen']
@@ -192,8 +192,8 @@ def bind(host: str, port: int) -> socket.socket:
     Raises :class:`~gpcdrive.errors.GpcdriveError` naming ``--host``/``--port`` if it cannot
     bind.
 
-    Example
-    -------
+    Examples
+    --------
     >>> s = bind("127.0.0.1", 0); s.getsockname()[1] > 0
     True
     >>> s.close()

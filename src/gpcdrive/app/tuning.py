@@ -47,8 +47,8 @@ class CountingExecutor(Executor):
     inner : Executor
         Where the tasks run.
 
-    Example
-    -------
+    Examples
+    --------
     >>> from concurrent.futures import ThreadPoolExecutor
     >>> with ThreadPoolExecutor(1) as pool:
     ...     ex = CountingExecutor(pool)
@@ -105,8 +105,8 @@ def tuned_overrides(c: Config, problem: TuneProblem, result: dict[str, Any]) -> 
 class TuneJobs:
     """The tuning jobs of one server: at most one runs at a time.
 
-    Example
-    -------
+    Examples
+    --------
     >>> jobs = TuneJobs()
     >>> jobs.status("nope")["state"]
     'unknown'

@@ -18,8 +18,8 @@ def codegen_args(c: Config) -> dict[str, Any]:
     """The object arguments of the code generators for configuration ``c``: ``design``,
     ``plant``, ``i_max_A``, ``w_max_rad_s`` and the comment-header ``info``.
 
-    Example
-    -------
+    Examples
+    --------
     >>> from gpcdrive import config
     >>> sorted(codegen_args(config.load()))
     ['design', 'i_max_A', 'info', 'plant', 'w_max_rad_s']

@@ -177,8 +177,8 @@ def pi_feedback_rst(kp: float, ki: float, model: DiscreteModel,
     no noise-model polynomial; its reference path is outside the loop and does not change the
     poles or the sensitivities). The closed-loop poles are those of the feedback loop.
 
-    Example
-    -------
+    Examples
+    --------
     >>> from gpcdrive.plant.two_mass import TwoMassParams
     >>> from gpcdrive.plant.discrete import discretize
     >>> m = discretize(TwoMassParams.kiel2010(), 1 / 3000, 1)

@@ -159,8 +159,8 @@ class PIFilters:
     prefilter_hz : float
         Corner of the first-order reference prefilter (Hz), matched pole like the low-pass.
 
-    Example
-    -------
+    Examples
+    --------
     >>> PIFilters(lowpass_hz=200.0).active
     True
     """

@@ -58,8 +58,8 @@ def atomic_write_lines(path: str | Path, lines: Iterable[str]) -> None:
     """Write text ``lines`` to ``path`` streaming, via a temporary file in the same directory
     renamed at the end (complete or not at all; permissions follow the umask).
 
-    Example
-    -------
+    Examples
+    --------
     >>> import tempfile, pathlib
     >>> p = pathlib.Path(tempfile.mkdtemp()) / "x.csv"
     >>> atomic_write_lines(p, iter(["a\\n", "b\\n"])); p.read_text()
@@ -95,8 +95,8 @@ def auto_chunk_size(n: int, scenario_s: float) -> int:
     -------
     int
 
-    Example
-    -------
+    Examples
+    --------
     >>> auto_chunk_size(10_000, 1e-3)
     1250
     """
@@ -181,8 +181,8 @@ def run_chunk(task: Callable[[Any, int, int], list[dict[str, Any]]], payload: An
     dict
         ``rows``, ``worker`` (see :func:`~gpcdrive.exec.base.worker_id`), ``elapsed_s``.
 
-    Example
-    -------
+    Examples
+    --------
     >>> run_chunk(lambda p, a, b: [{"i": i} for i in range(a, b)], None, 2, 4)["rows"]
     [{'i': 2}, {'i': 3}]
     """
@@ -336,8 +336,8 @@ def run_study(study: Study, executor: Executor, store: ChunkStore | None = None,
     -------
     StudyRun
 
-    Example
-    -------
+    Examples
+    --------
     >>> from gpcdrive.exec.local import LocalExecutor
     >>> st = Study("demo", _squares, None, n=5, chunk_size=2)
     >>> [r["y"] for r in run_study(st, LocalExecutor(1)).rows()]

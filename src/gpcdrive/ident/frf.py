@@ -98,8 +98,8 @@ def detect_period(r: np.ndarray) -> int | None:
     The candidate is the smallest lag whose unbiased autocorrelation reaches 0.999 of its
     largest value over lags 2 .. n/2 (FFT), then checked sample by sample.
 
-    Example
-    -------
+    Examples
+    --------
     >>> detect_period(np.tile(np.random.default_rng(0).normal(size=50), 4))
     50
     """
@@ -180,8 +180,8 @@ def estimate_frf(r: np.ndarray, i: np.ndarray, w: np.ndarray, fs: float,
     -------
     FRFEstimate
 
-    Example
-    -------
+    Examples
+    --------
     >>> rng = np.random.default_rng(1)
     >>> r = np.tile(rng.normal(size=300), 6)
     >>> w = np.convolve(r, [0.0, 0.5], "full")[: r.size]       # w = 0.5 z^-1 r

@@ -55,8 +55,8 @@ def zoh_frf(plant: TwoMassParams, f_hz: np.ndarray, Ts: float, delay_s: float = 
     ndarray
         Complex response at ``f_hz``.
 
-    Example
-    -------
+    Examples
+    --------
     >>> p = TwoMassParams.kiel2010()
     >>> H = zoh_frf(p, np.array([1.0]), 1 / 3000)
     >>> round(float(abs(H[0]) * p.J_total * 2 * np.pi / p.k_T), 2)   # rigid body at 1 Hz

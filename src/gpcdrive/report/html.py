@@ -47,8 +47,8 @@ LABELS = {
 def label(key: str) -> str:
     """Reader's label of a column key (the key itself if it has none).
 
-    Example
-    -------
+    Examples
+    --------
     >>> label("settling_time_s"), label("ratio")
     ('2 % settling time', 'ratio')
     """
@@ -60,8 +60,8 @@ def fmt_number(v: float, digits: int = 4) -> str:
     (rounding noise such as 2.842e-13), six digits near 1 (pole magnitudes: 0.99902 vs
     1.00006), else ``digits`` significant digits without an exponent between 1e-3 and 1e6.
 
-    Example
-    -------
+    Examples
+    --------
     >>> fmt_number(2.842e-13), fmt_number(0.9990214), fmt_number(1234.5678), fmt_number(1e-5)
     ('0', '0.999021', '1235', '1e-5')
     """
@@ -81,8 +81,8 @@ def fmt_number(v: float, digits: int = 4) -> str:
 def cell_text(c: Any) -> str:
     """Plain text of a table cell (see module docstring).
 
-    Example
-    -------
+    Examples
+    --------
     >>> [cell_text(x) for x in (None, True, float("inf"), 0.5, "a")]
     ['—', 'yes', '∞', '0.5', 'a']
     """
@@ -174,8 +174,8 @@ def render(title: str, intro: str, claims: list[Claim], sections: list[Section],
     str
         The HTML document.
 
-    Example
-    -------
+    Examples
+    --------
     >>> page = render("t", "", [], [Section("s", tables=[Table(["a"], [[None]])])], "", {})
     >>> "<td>—</td>" in page and "None" not in page
     True

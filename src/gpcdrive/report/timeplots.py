@@ -87,8 +87,8 @@ def coinciding(runs: Mapping[str, Any], signal: str, rel_tol: float = 1e-3,
     """Groups (of two or more labels) of runs whose ``signal`` coincides to within ``rel_tol``
     of the signal's range over all runs (max |difference|), e.g. ``[["δ = 0.4", "δ = 1"]]``.
 
-    Example
-    -------
+    Examples
+    --------
     >>> from types import SimpleNamespace as NS
     >>> t = np.linspace(0, 1, 11)
     >>> runs = {"a": NS(t=t, w_drive=t), "b": NS(t=t, w_drive=t + 1e-6),

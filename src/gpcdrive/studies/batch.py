@@ -76,8 +76,8 @@ def grid_point(spec: Mapping[str, Sequence[Any]], i: int) -> dict[str, Any]:
     """Point ``i`` of :func:`grid` (same order: the last key varies fastest), without
     building the grid.
 
-    Example
-    -------
+    Examples
+    --------
     >>> grid_point({"a": [1, 2], "b": [10, 20, 30]}, 4)
     {'a': 2, 'b': 20}
     """
@@ -250,8 +250,8 @@ def run_sweep(base: Config, spec: Mapping[str, Sequence[Any]], executor: Executo
     StudyRun
         ``.rows()`` in grid order; ``.chunk_log()`` says which worker ran what.
 
-    Example
-    -------
+    Examples
+    --------
     >>> import gpcdrive.config as cfg
     >>> base = cfg.load(overrides=["sim.t_end=0.02", "sim.steps=[[0.005, 41.0]]"])
     >>> run = run_sweep(base, {"gpc.Np": [300, 600]}, LocalExecutor(1))

@@ -60,8 +60,8 @@ WORST_N = 5
 def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     """Wilson score interval of a binomial proportion k/n.
 
-    Example
-    -------
+    Examples
+    --------
     >>> [round(x, 4) for x in wilson_interval(0, 100)]
     [0.0, 0.037]
     """
@@ -97,8 +97,8 @@ def distributions(mc: Mapping[str, Any]) -> dict[str, tuple[float, float]]:
 def draw(dist: Mapping[str, tuple[float, float]], seed: int, i: int) -> dict[str, Any]:
     """The parameters of scenario ``i`` (and its ``noise_seed``), from ``(seed, i)`` alone.
 
-    Example
-    -------
+    Examples
+    --------
     >>> d = distributions({"J_load_ratio": [0.5, 1.5], "c_T_ratio": 1.0, "d_T_ratio": 1.0,
     ...     "backlash_deg": 0.0, "friction_coulomb_Nm": 0.0, "friction_viscous_Nms": 0.0,
     ...     "noise_std_rad_s": 0.0, "extra_dead_time_max": 2})
@@ -205,8 +205,8 @@ def montecarlo_study(config: Config, n: int | None = None, controller: str | Non
     chunk_size : int, optional
         Scenarios per task (default automatic).
 
-    Example
-    -------
+    Examples
+    --------
     >>> import gpcdrive.config as cfg
     >>> st = montecarlo_study(cfg.load(), n=10)
     >>> st.n, st.name
@@ -252,8 +252,8 @@ class MonteCarloSummary:
     dist : dict
         ``{param: (lo, hi)}`` of :func:`distributions` (fixes the bins).
 
-    Example
-    -------
+    Examples
+    --------
     >>> s = MonteCarloSummary({k: (0.0, 1.0) for k in PARAMS})
     >>> s.add_all([{"index": 0, **{k: 0.5 for k in PARAMS}, "stable": True,
     ...             "violations": [], **{k: 0.1 for k in METRICS}}])

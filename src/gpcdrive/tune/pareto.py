@@ -6,8 +6,8 @@ peak shaft torque, S_un peak and S_yn peak (minimised). :func:`duel_vector` turn
 into a vector that is minimised in every entry (the damping negated), so one dominance rule
 serves all.
 
-Example
--------
+Examples
+--------
 >>> a = {"settling_time_s": 0.1, "min_damping_over_set": 0.5, "peak_shaft_torque_Nm": 30.0,
 ...      "S_un_peak_db": 20.0, "S_yn_peak_db": 3.0}
 >>> b = {**a, "S_yn_peak_db": 4.0}

@@ -218,8 +218,8 @@ def evaluate_pi(cand: dict[str, float], problem: TuneProblem) -> dict[str, Any]:
     dict
         The same keys as :func:`~gpcdrive.tune.evaluate.evaluate`.
 
-    Example
-    -------
+    Examples
+    --------
     >>> from gpcdrive import config
     >>> pr = TuneProblem(config.load().data, simulate=False)
     >>> evaluate_pi(baseline_candidate(pr), pr)["stage"]

@@ -325,8 +325,8 @@ def t_polynomial(tau: float, order: int, r: float = 0.0, theta: float = 0.0) -> 
     for θ = 0, complex for 0 < θ < π, on the negative real axis for θ = π (there T is small
     near Nyquist, where the paper's (1 - τz^-1)^n is largest); r = 0 switches it off.
 
-    Example
-    -------
+    Examples
+    --------
     >>> t_polynomial(0.5, 1, 0.5, math.pi).round(6).tolist()
     [1.0, 0.5, -0.25, -0.125]
     """

@@ -200,3 +200,23 @@ def test_foc_drive_and_foc_settings_share_one_declaration():
         with pytest.raises(ConfigError) as via_config:
             BASE.with_overrides({f"drive.{name}": bad})
         assert str(via_settings.value) == str(via_config.value)
+
+
+def test_current_limit_declared_once():
+    # control.i_max: one Field for the run, the runtime controllers, FOC and the C generator
+    from gpcdrive.codegen.c import generate_c
+    from gpcdrive.control.foc_settings import FOCSettings
+    from gpcdrive.control.limits import I_MAX
+    from gpcdrive.control.pi import PIController
+    from gpcdrive.schema import spec_of
+
+    assert spec_of(Scenario, "i_max_A") is I_MAX
+    with pytest.raises(ConfigError) as via_config:
+        BASE.with_overrides({"control.i_max": 0.0})
+    design = BASE.design(warn_unstable=False)
+    for build in (lambda: PIController(1.0, 1.0, 1 / 3000, u_max=0.0),
+                  lambda: Scenario(i_max_A=0.0), lambda: FOCSettings(i_q_max=0.0),
+                  lambda: generate_c(design, i_max_A=0.0)):
+        with pytest.raises(ParameterError) as via_object:
+            build()
+        assert str(via_object.value) == str(via_config.value)

@@ -39,6 +39,7 @@ from string import Template
 import numpy as np
 
 from gpcdrive import __version__
+from gpcdrive.control.limits import check_i_max
 from gpcdrive.control.rst import Y_MAX_DEFAULT, check_y_max, state_bound
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.design.rst import RST
@@ -504,9 +505,7 @@ def generate_c(design: GPCDesign | RST, *, prefix: str = "gpc", real: str = "dou
     """
     P = check_prefix(prefix)
     real = check_real(real)
-    i_max = float(i_max_A) if not isinstance(i_max_A, bool) else math.nan
-    if not (math.isfinite(i_max) and i_max > 0):
-        raise ParameterError("control.i_max", i_max_A, "a finite number > 0 (A)")
+    i_max = check_i_max(i_max_A)
     rst = design.rst if isinstance(design, GPCDesign) else design
     dev = rst.deviation_form()
     for name in ("gT1", "gTt", "St", "T", "Gamma"):

@@ -10,11 +10,12 @@ numba kernels stay in :mod:`gpcdrive.control.foc`, which re-exports :class:`FOCS
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
-from gpcdrive.schema import check_fields, param
-from gpcdrive.validate import check_positive
+from gpcdrive.control.limits import I_MAX
+from gpcdrive.schema import check_fields, param, shared
 
 
 def _pos(default: float, doc: str, unit: str, key: str) -> float:
@@ -67,7 +68,7 @@ class FOCSettings:
                           "psi_ref")
     i_s_max: float = _pos(8.0, "total stator-current limit i_S,max (default: control.i_max); "
                           "i_sq is limited to sqrt(i_S,max^2 - i_sd*^2)", "A", "i_s_max")
-    i_q_max: float | None = None
+    i_q_max: float | None = shared(dataclasses.replace(I_MAX, default=None, optional=True))
     U_dc: float = _pos(565.0, "DC-link voltage of the averaged VSI (paper's operating point)",
                        "V", "U_dc")
     pwm_delay: int = param(1, "int", "PWM update / sampling delay of the inverter", "periods",
@@ -79,8 +80,6 @@ class FOCSettings:
 
     def __post_init__(self) -> None:
         check_fields(self)
-        if self.i_q_max is not None:
-            object.__setattr__(self, "i_q_max", check_positive("control.i_max", self.i_q_max))
 
     @property
     def U_max(self) -> float:

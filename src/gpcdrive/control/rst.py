@@ -30,18 +30,14 @@ from numba.core.errors import TypingError
 
 from gpcdrive import poly
 from gpcdrive.control import kernels as k
+from gpcdrive.control.limits import check_i_max
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.design.rst import RST
 from gpcdrive.errors import ParameterError
 
 
 def _check_limits(u_max: float, u_min: float | None) -> tuple[float, float]:
-    try:
-        hi = float(u_max)
-    except (TypeError, ValueError):
-        raise ParameterError("control.i_max", u_max, "a finite number > 0 (A)") from None
-    if not (math.isfinite(hi) and hi > 0):
-        raise ParameterError("control.i_max", u_max, "a finite number > 0 (A)")
+    hi = check_i_max(u_max)
     lo = -hi if u_min is None else float(u_min)
     if not (math.isfinite(lo) and lo < hi):
         raise ParameterError("u_min", u_min, f"a finite number < u_max = {hi}")

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from gpcdrive.control.limits import I_MAX
 from gpcdrive.errors import ParameterError
 from gpcdrive.plant.discrete import DEAD_TIME
 from gpcdrive.schema import check_fields, param, shared, to_config_value
@@ -81,8 +82,7 @@ class Scenario:
                          min_items=1)
     load_steps: Pairs = param((), "pairs", "load-torque steps [[t_s, M_load_Nm], ...]",
                               key="sim.load_steps")
-    i_max_A: float = param(8.0, "float", "limit of the q-current reference i_sq*", "A",
-                           key="control.i_max", lo=0.0, lo_open=True)
+    i_max_A: float = shared(I_MAX)  # declared once, in control/limits.py
     dead_time: int = shared(DEAD_TIME)  # declared once, in plant/discrete.py
     current_loop: str = param("deadtime", "str", "actuator model", key="sim.current_loop",
                               choices=("deadtime", "first_order"))

@@ -19,6 +19,7 @@ nav:
   - Scale-out (Dask, Monte-Carlo): scale-out.md
   - Browser app: app.md
   - Command line (errors, outputs, limits, start-up): cli.md
+  - Checks (doctests, numpydoc, mypy, docs build): checks.md
   - API reference:
       - Plant: api/plant.md
       - Design: api/design.md

@@ -184,6 +184,9 @@ def test_csv_numbers_have_no_repr_artefacts():
     lines = list(rows_csv([{"gpc.delta": 0.1 + 1.1, "max_pole_magnitude": 0.7 + 0.1}],
                           ["gpc.delta"]))
     assert lines[1].startswith("1.2,") and lines[1].rstrip().endswith(",0.8")
+    # metric columns without a unit suffix carry it in the header
+    head = lines[0].rstrip().split(",")
+    assert "iae [rad]" in head and "final_speed_error [rad/s]" in head
 
 
 def test_config_show_states_each_unit_once():

@@ -147,12 +147,18 @@ def csv_columns(keys: list[str]) -> list[str]:
     return keys + list(SUMMARY_KEYS) + ["max_pole_magnitude"]
 
 
+CSV_UNITS = {"iae": "rad", "run_iae": "rad", "final_speed_error": "rad/s",
+             "worst_final_speed_error": "rad/s"}
+"""Units of the sweep.csv metric columns whose names do not end in one (``_s``, ``_Nm``,
+``_A``, ``_pct``); the header says ``iae [rad]``. The JSON keys stay unchanged."""
+
+
 def rows_csv(rows: Iterable[dict[str, Any]], keys: list[str]) -> Iterator[str]:
     """CSV lines (header first): grid keys, then the metrics (lists as JSON, None as empty)."""
     cols = csv_columns(keys)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(cols)
+    w.writerow([f"{c} [{CSV_UNITS[c]}]" if c in CSV_UNITS else c for c in cols])
     yield buf.getvalue()
     for r in rows:
         buf.seek(0)

@@ -83,8 +83,7 @@ def _window_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np
                     i_sq_ref: np.ndarray, t_step: float, w_prev: float, w_new: float,
                     stable_tol_pct: float, window_s: float | None = None) -> dict[str, Any]:
     """Metrics of one window (all samples of the arrays)."""
-    from gpcdrive.analysis import metrics_kernel as mk  # numba: lazy
-
+    mk = _kernels()
     delta = w_new - w_prev
     sgn = 1.0 if delta > 0 else -1.0
     tol = stable_tol_pct / 100 * (abs(delta) if delta != 0.0 else 1.0)
@@ -99,8 +98,7 @@ def _window_dict(t: np.ndarray, w: np.ndarray, s: np.ndarray, t_step: float, w_p
     """The metrics of one window (samples ``t``, ``w``) from its raw figures ``s``
     (:func:`gpcdrive.analysis.metrics_kernel.window_stats`): the formulas of the module
     docstring."""
-    from gpcdrive.analysis import metrics_kernel as mk  # numba: lazy
-
+    mk = _kernels()
     n = t.size
     dt = float(t[1] - t[0]) if n > 1 else 0.0
     delta = w_new - w_prev
@@ -142,6 +140,19 @@ def _f64(a: Any) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=float)
 
 
+_mk: Any = None
+
+
+def _kernels() -> Any:
+    """:mod:`gpcdrive.analysis.metrics_kernel`, imported on first use (numba is heavy)."""
+    global _mk
+    if _mk is None:
+        from gpcdrive.analysis import metrics_kernel  # noqa: PLC0415  (numba: lazy)
+
+        _mk = metrics_kernel
+    return _mk
+
+
 def step_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray,
                  i_sq_ref: np.ndarray, steps: list[list[float]] | np.ndarray, w0: float,
                  stable_tol_pct: float = 10.0) -> list[dict[str, Any]]:
@@ -160,9 +171,15 @@ def step_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.nd
     steps : list of [t_s, w_rad_s]
         Reference steps; ``w0`` (rad/s) is the reference before the first.
     """
-    from gpcdrive.analysis import metrics_kernel as mk  # numba: lazy
+    return _steps(*(_f64(a) for a in (t, w_ref, w, M_shaft, i_sq_ref)), steps, w0,
+                  stable_tol_pct)
 
-    t, w_ref, w, M_shaft, i_sq_ref = (_f64(a) for a in (t, w_ref, w, M_shaft, i_sq_ref))
+
+def _steps(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray,
+           i_sq_ref: np.ndarray, steps: list[list[float]] | np.ndarray, w0: float,
+           stable_tol_pct: float) -> list[dict[str, Any]]:
+    """:func:`step_metrics` of contiguous float64 arrays."""
+    mk = _kernels()
     st = [(float(a), float(b)) for a, b in steps]
     if not st:
         return []
@@ -238,18 +255,17 @@ def run_metrics(result: Any, stable_tol_pct: float = 10.0) -> dict[str, Any]:
     sim = result.config.get("sim", {}) if isinstance(result.config, dict) else {}
     steps = sim.get("steps", [])
     w0 = sim.get("w0", float(result.w_ref[0]))
-    per = step_metrics(result.t, result.w_ref, result.w_drive, result.M_shaft, result.i_sq_ref,
-                       steps, w0, stable_tol_pct)
-    from gpcdrive.analysis import metrics_kernel as mk  # numba: lazy
-
+    t, w_ref, w, M_shaft, i_sq_ref = (_f64(a) for a in (result.t, result.w_ref,
+                                                        result.w_drive, result.M_shaft,
+                                                        result.i_sq_ref))
+    per = _steps(t, w_ref, w, M_shaft, i_sq_ref, steps, w0, stable_tol_pct)
+    mk = _kernels()
     rs = np.empty(4)
-    mk.run_stats(_f64(result.w_ref), _f64(result.w_drive), _f64(result.w_load),
-                 _f64(result.M_shaft), _f64(result.i_sq_ref), rs)
+    mk.run_stats(w_ref, w, _f64(result.w_load), M_shaft, i_sq_ref, rs)
     finite = bool(rs[0])
     if not per:  # no reference step: judge the whole run against w0
-        per_eval = [_window_metrics(_f64(result.t), _f64(result.w_ref), _f64(result.w_drive),
-                                    _f64(result.M_shaft), _f64(result.i_sq_ref),
-                                    float(result.t[0]), float(w0), float(w0), stable_tol_pct)]
+        per_eval = [_window_metrics(t, w_ref, w, M_shaft, i_sq_ref, float(result.t[0]),
+                                    float(w0), float(w0), stable_tol_pct)]
     else:
         per_eval = per
     sim_ok = finite and all(s["converging"] for s in per_eval)

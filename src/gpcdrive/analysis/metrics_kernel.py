@@ -152,26 +152,28 @@ def window_stats(w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray, i_sq_ref
     pm = abs(M_shaft[lo])
     pi = abs(i_sq_ref[lo])
     excess = sgn * (w[lo] - w_new)
-    last_out = -1
-    i10 = -1
-    i90 = -1
-    for k in range(lo, hi):
+    for k in range(lo, hi):  # maxima (finite values: any order gives the same maximum)
         a = abs(M_shaft[k])
-        if a > pm:
-            pm = a
+        pm = a if a > pm else pm
         a = abs(i_sq_ref[k])
-        if a > pi:
-            pi = a
+        pi = a if a > pi else pi
         e = sgn * (w[k] - w_new)
-        if e > excess:
-            excess = e
+        excess = e if e > excess else excess
+    last_out = -1  # the last sample outside the band: searched from the end
+    for k in range(hi - 1, lo - 1, -1):
         if abs(w_new - w[k]) > band:
             last_out = k - lo
-        p = sgn * (w[k] - w_prev)
-        if i10 < 0 and p >= level10:
+            break
+    i10 = -1  # first crossings of 10 % and 90 % of the step
+    for k in range(lo, hi):
+        if sgn * (w[k] - w_prev) >= level10:
             i10 = k - lo
-        if i90 < 0 and p >= level90:
+            break
+    i90 = -1
+    for k in range(lo, hi):
+        if sgn * (w[k] - w_prev) >= level90:
             i90 = k - lo
+            break
     out[W_PEAK_M] = pm
     out[W_PEAK_I] = pi
     out[W_EXCESS] = excess

@@ -67,9 +67,10 @@ def errors(found: TwoMassParams, true: TwoMassParams) -> dict[str, float]:
 
 
 def accuracy(quick: bool) -> tuple[list[dict], list[list[object]]]:
-    rows, table = [], []
+    rows, table, td_table = [], [], []
     plants = dict(list(PLANTS.items())[:1]) if quick else PLANTS
     prior = config.load()
+    refined = prior.with_overrides({"ident.time_refinement": True})
     for name, p in plants.items():
         for drive in ("two_mass", "foc"):
             for signal in ("multisine", "prbs"):
@@ -80,13 +81,26 @@ def accuracy(quick: bool) -> tuple[list[dict], list[list[object]]]:
                     res = identify(data, prior)
                 t_id = best_of(lambda d=data: identify(d, prior), repeat=3)
                 e = errors(res.plant, p)
+                t0 = time.perf_counter()
+                res_td = identify(data, refined)
+                t_td = time.perf_counter() - t0
+                e_td = errors(res_td.plant, p)
+                ok_td = all(abs(e_td[k]) <= v for k, v in TARGETS.items())
                 ok = all(abs(e[k]) <= v for k, v in TARGETS.items())
                 rows.append({"plant": name, "drive": drive, "signal": signal,
                              "record_s": data.duration_s, "errors": e, "meets_targets": ok,
                              "identify_time_s": t_id, "delay_samples": res.delay_s / data.Ts,
                              "nrmse_validation": res.fit["nrmse_validation"],
                              "reduced_chi2": res.fit["reduced_chi2"],
-                             "warnings": [str(w.message) for w in caught]})
+                             "warnings": [str(w.message) for w in caught],
+                             "time_refined": {"errors": e_td, "meets_targets": ok_td,
+                                              "identify_time_s": t_td}})
+                td_table.append([name, drive, signal,
+                                 *(f"{100 * e_td[k]:+.2f}" for k in ("resonance",
+                                                                     "antiresonance",
+                                                                     "J_drive", "J_load",
+                                                                     "c_T", "d_T")),
+                                 f"{t_td * 1e3:.0f}", "yes" if ok_td else "NO"])
                 table.append([name, drive, signal, f"{data.duration_s:.2f}",
                               *(f"{100 * e[k]:+.2f}" for k in ("resonance", "antiresonance",
                                                                "J_drive", "J_load", "c_T",
@@ -94,7 +108,7 @@ def accuracy(quick: bool) -> tuple[list[dict], list[list[object]]]:
                               f"{res.fit['nrmse_validation']:.3f}", f"{t_id * 1e3:.0f}",
                               "yes" if ok else "NO"])
                 print(table[-1], flush=True)
-    return rows, table
+    return rows, table, td_table
 
 
 def _settings(st: dict) -> GPCSettings:
@@ -156,7 +170,7 @@ def close_the_loop(name: str, drive: str) -> dict:
 
 def main() -> None:
     quick = "--quick" in sys.argv
-    rows, table = accuracy(quick)
+    rows, table, td_table = accuracy(quick)
     loops = [] if quick else [close_the_loop(name, drive) for name in PLANTS
                               for drive in ("two_mass", "foc")]
     for lp in loops:
@@ -177,6 +191,9 @@ def main() -> None:
           [("Accuracy (signed errors in %, 10 s records)",
             ["plant", "drive", "signal", "record s", "f_res", "f_ares", "J_drive", "J_load",
              "c_T", "d_T", "NRMSE val", "identify ms", "targets"], table),
+           ("The same records with ident.time_refinement = true (signed errors in %)",
+            ["plant", "drive", "signal", "f_res", "f_ares", "J_drive", "J_load", "c_T", "d_T",
+             "identify ms", "targets"], td_table),
            ("identify -> tune -> true plant (2 rad/s steps; spec: abs(z) <= 0.999, zeta >= 0.1, "
             "overshoot <= 10 %, settling <= 250 ms, S_un <= 50 dB, S_yn <= 12.5 dB)",
             ["plant", "drive", "tune found", "tune s", "max abs(z)", "zeta res", "overshoot %",

@@ -40,6 +40,7 @@ import gpcdrive.config as cfg
 from gpcdrive.exec import LocalExecutor, Study, auto_chunk_size, run_study
 from gpcdrive.exec.chunked import run_chunk
 from gpcdrive.studies.batch import (
+    batch_task,
     cached_design,
     estimate_scenario_s,
     run_sweep,
@@ -142,6 +143,28 @@ def batch(base, spec, ex, label: str, workers: int) -> dict:
             "kernel_share_of_wall": kernel_s[0] / wall if inline else None}
 
 
+def inline_kernel_share(fn) -> dict:
+    """Wall time of ``fn()`` in this process and the share of it spent in the two-mass kernel
+    (the kernel calls timed inside the very run: the load-independent kernel-rate fraction)."""
+    from gpcdrive.sim import kernels as sk  # noqa: PLC0415
+
+    kernel, spent = sk.run_two_mass, [0.0]
+
+    def timed(*a):
+        t = time.perf_counter()
+        kernel(*a)
+        spent[0] += time.perf_counter() - t
+
+    sk.run_two_mass = timed
+    try:
+        t0 = time.perf_counter()
+        fn()
+        wall = time.perf_counter() - t0
+    finally:
+        sk.run_two_mass = kernel
+    return {"wall_s": wall, "kernel_s": spent[0], "kernel_share_of_wall": spent[0] / wall}
+
+
 def task_overhead(ex, n_tasks: int) -> dict:
     st = Study("noop", _noop, None, n=n_tasks, chunk_size=1)
     t0 = time.perf_counter()
@@ -220,8 +243,21 @@ def main() -> None:
             ["cost_per_task_s"] / max(r["task_time_mean_s"], 1e-12))
     n_prof = 60 if args.quick else 200
     scenario_metrics(base.data, {"plant.backlash_deg": 1.0}, False)
-    mc_prof = montecarlo_study(base, n=n_prof, chunk_size=n_prof)
+    mc_prof = montecarlo_study(base, n=2 * n_prof, chunk_size=n_prof)
     mc_task(mc_prof.payload, 0, 2)
+    # the kernel's share of one process's wall time, unprofiled: a sweep chunk over
+    # backlash, noise and seed (one linear loop) and a Monte-Carlo chunk (every plant new;
+    # scenarios the profile below does not run, so no verdict comes from a cache)
+    n_in = 400 if args.quick else 2000
+    in_spec = {"plant.backlash_deg": [0.0, 1.0, 2.52, 5.0], "sim.noise_std_rad_s": [0.0, 0.01],
+               "sim.seed": list(range(max(1, n_in // 8)))}
+    in_payload = {"base": base.data, "grid": in_spec, "keep_steps": False}
+    inline = {"sweep chunk (backlash × noise × seed)": inline_kernel_share(
+                  lambda: batch_task(in_payload, 0, n_in)),
+              "Monte-Carlo chunk (every plant new)": inline_kernel_share(
+                  lambda: mc_task(mc_prof.payload, n_prof, 2 * n_prof))}
+    for k, n_k in zip(inline, (n_in, n_prof), strict=True):
+        inline[k]["scenarios"] = n_k
     prof = {"sweep over backlash (one linear loop)": setup_profile(
                 lambda: [scenario_metrics(base.data, {"plant.backlash_deg": 1e-3 * i}, False)
                          for i in range(n_prof)], ("batch.py", "scenario_metrics")),
@@ -262,7 +298,7 @@ def main() -> None:
            "setup_profile_fraction": prof, "montecarlo": {
                "scenarios": mc_n, "wall_s": mc_wall, "scenarios_per_s": mc_n / mc_wall,
                "chunk_size": st.chunk_size}, "projection_1e6_on_100_cores": projection,
-           "dask_measured": dask_ok}
+           "dask_measured": dask_ok, "inline_kernel_share": inline}
     tables = [
         ("Batch of 1 s scenarios (GPC, backlash 0-5°, noise)",
          ["executor", "scenarios", "chunk", "wall [s]", "scenarios/s", "control steps/s",
@@ -273,6 +309,11 @@ def main() -> None:
            r["kernel_rate_fraction_per_core"],
            "—" if r["kernel_share_of_wall"] is None else r["kernel_share_of_wall"],
            r["overhead_fraction_per_task"]] for r in rows]),
+        ("Kernel share of one process's wall time (unprofiled, kernel calls timed inside "
+         "the run: the load-independent kernel-rate fraction per core)",
+         ["chunk", "scenarios", "wall [s]", "kernel [s]", "kernel share"],
+         [[k, v["scenarios"], v["wall_s"], v["kernel_s"], v["kernel_share_of_wall"]]
+          for k, v in inline.items()]),
         ("Single-run kernel rate (ceiling per core, median of the runs above)",
          ["control steps/s"], [[rate]]),
         ("Per-task overhead (no-op chunk)", ["executor", "latency [ms]", "wall per task [ms]",

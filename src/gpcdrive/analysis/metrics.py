@@ -171,7 +171,7 @@ def step_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.nd
     steps : list of [t_s, w_rad_s]
         Reference steps; ``w0`` (rad/s) is the reference before the first.
     """
-    return _steps(*(_f64(a) for a in (t, w_ref, w, M_shaft, i_sq_ref)), steps, w0,
+    return _steps(_f64(t), _f64(w_ref), _f64(w), _f64(M_shaft), _f64(i_sq_ref), steps, w0,
                   stable_tol_pct)
 
 

@@ -39,7 +39,7 @@ from string import Template
 import numpy as np
 
 from gpcdrive import __version__
-from gpcdrive.control.limits import check_i_max
+from gpcdrive.control.limits import I_MAX, check_i_max
 from gpcdrive.control.rst import Y_MAX_DEFAULT, check_y_max, state_bound
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.design.rst import RST
@@ -460,7 +460,7 @@ def _sizes(dev: Mapping[str, np.ndarray | float]) -> _Sizes:
 
 
 def generate_c(design: GPCDesign | RST, *, prefix: str = "gpc", real: str = "double",
-               i_max_A: float = 8.0, w_max_rad_s: float = Y_MAX_DEFAULT,
+               i_max_A: float = I_MAX.default, w_max_rad_s: float = Y_MAX_DEFAULT,
                plant: TwoMassParams | None = None, info: Mapping[str, str] | None = None,
                version: str = __version__, unroll: bool = False) -> CCode:
     """C99 header and source of a designed controller in increment form with the limitation

@@ -32,6 +32,7 @@ import numpy as np
 
 from gpcdrive.codegen.c import CCode, generate_c
 from gpcdrive.codegen.verify import python_closed_loop
+from gpcdrive.control.limits import I_MAX
 from gpcdrive.control.rst import Y_MAX_DEFAULT
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.design.rst import RST
@@ -270,7 +271,8 @@ def write_sources(code: CCode, directory: Path, y: np.ndarray, w: np.ndarray, y0
 
 
 def build_and_run(design: GPCDesign | RST, y: np.ndarray, w: np.ndarray, *, y0: float,
-                  u0: float = 0.0, i_max_A: float = 8.0, w_max_rad_s: float = Y_MAX_DEFAULT,
+                  u0: float = 0.0, i_max_A: float = I_MAX.default,
+                  w_max_rad_s: float = Y_MAX_DEFAULT,
                   prefix: str = "gpc", plant: TwoMassParams | None = None,
                   directory: Path | None = None, count_steps: int = 0,
                   host_cc: str | None = None, info: Mapping[str, str] | None = None,

@@ -45,6 +45,7 @@ from xml.sax.saxutils import quoteattr
 from gpcdrive import __version__
 from gpcdrive.codegen.c import generate_c
 from gpcdrive.codegen.fmi2_c import FMI2_HEADER, WRAPPER
+from gpcdrive.control.limits import I_MAX
 from gpcdrive.control.rst import Y_MAX_DEFAULT
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.design.rst import RST
@@ -153,7 +154,7 @@ def model_description(name: str, guid: str, Ts: float, starts: dict[str, float],
 
 
 def fmu_sources(design: GPCDesign | RST, *, name: str = "gpc", real: str = "double",
-                i_max_A: float = 8.0, w0_rad_s: float = 0.0, u0_A: float = 0.0,
+                i_max_A: float = I_MAX.default, w0_rad_s: float = 0.0, u0_A: float = 0.0,
                 w_max_rad_s: float = Y_MAX_DEFAULT, plant: TwoMassParams | None = None,
                 info: Mapping[str, str] | None = None) -> tuple[str, dict[str, str]]:
     """The FMU's text files: ``(modelDescription.xml, {source name: text})``.
@@ -213,7 +214,7 @@ def platform_dir() -> str:
 
 
 def build_fmu(design: GPCDesign | RST, out_dir: Path, *, name: str = "gpc",
-              real: str = "double", i_max_A: float = 8.0, w0_rad_s: float = 0.0,
+              real: str = "double", i_max_A: float = I_MAX.default, w0_rad_s: float = 0.0,
               u0_A: float = 0.0, w_max_rad_s: float = Y_MAX_DEFAULT,
               plant: TwoMassParams | None = None, info: Mapping[str, str] | None = None,
               cc: str | None = None) -> Path:

@@ -38,6 +38,7 @@ from numba import njit
 
 from gpcdrive import poly
 from gpcdrive.control import kernels as k
+from gpcdrive.control.limits import I_MAX
 from gpcdrive.control.pi_settings import (  # noqa: F401  (re-exported)
     IDENTITY_BIQUAD,
     TUNINGS,
@@ -233,7 +234,7 @@ class PIController:
     8.0
     """
 
-    def __init__(self, kp: float, ki: float, Ts: float, u_max: float = 8.0,
+    def __init__(self, kp: float, ki: float, Ts: float, u_max: float = I_MAX.default,
                  u_min: float | None = None, y0: float = 0.0, u0: float = 0.0,
                  filters: PIFilters | None = None) -> None:
         self.kp = check_param(PITuning, "kp", kp, required=True)

@@ -30,7 +30,7 @@ from numba.core.errors import TypingError
 
 from gpcdrive import poly
 from gpcdrive.control import kernels as k
-from gpcdrive.control.limits import check_i_max
+from gpcdrive.control.limits import I_MAX, check_i_max
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.design.rst import RST
 from gpcdrive.errors import ParameterError
@@ -255,7 +255,8 @@ class RSTController(_Runtime):
     0.0
     """
 
-    def __init__(self, design: GPCDesign | RST, u_max: float = 8.0, u_min: float | None = None,
+    def __init__(self, design: GPCDesign | RST, u_max: float = I_MAX.default,
+                 u_min: float | None = None,
                  y0: float = 0.0, u0: float = 0.0, y_max: float = Y_MAX_DEFAULT) -> None:
         rst = design.rst if isinstance(design, GPCDesign) else design
         self.rst = rst
@@ -321,7 +322,7 @@ class TimeDomainGPC(_Runtime):
     True
     """
 
-    def __init__(self, design: GPCDesign, u_max: float = 8.0, u_min: float | None = None,
+    def __init__(self, design: GPCDesign, u_max: float = I_MAX.default, u_min: float | None = None,
                  y0: float = 0.0, u0: float = 0.0, y_max: float = Y_MAX_DEFAULT) -> None:
         self.design = design
         self.F, self.Gm = design.free_response_matrices()

@@ -374,3 +374,42 @@ def _json_cell(x: object) -> str:
     if isinstance(x, list | tuple):
         return "[" + ", ".join(_json_cell(y) for y in x) + "]"
     return json.dumps(x)
+
+
+SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
+    ("_rad_s", "rad/s"), ("_pct", "%"), ("_hz", "Hz"), ("_db", "dB"), ("_Nms", "Nm s/rad"),
+    ("_Nm", "Nm"), ("_deg", "deg"), ("_rad", "rad"), ("_A", "A"), ("_s", "s"))
+"""Units a column name's suffix states (``settling_time_s`` → s), longest suffix first."""
+
+
+def unit_header(name: str, units: dict[str, str] | None = None) -> str:
+    """A CSV header cell in the ``name [unit]`` style of ``sim.csv``: the unit from ``units``,
+    else from the name's suffix (:data:`SUFFIX_UNITS`); dimensionless columns say ``[-]``
+    (pass them in ``units``). A name with neither raises ``KeyError`` (a new column must
+    declare its unit).
+
+    Examples
+    --------
+    >>> unit_header("settling_time_s"), unit_header("ratio", {"ratio": "-"})
+    ('settling_time_s [s]', 'ratio [-]')
+    """
+    if units and name in units:
+        return f"{name} [{units[name]}]"
+    for suffix, unit in SUFFIX_UNITS:
+        if name.endswith(suffix):
+            return f"{name} [{unit}]"
+    raise KeyError(f"CSV column {name!r} has no unit")
+
+
+def strip_unit(cell: str) -> str:
+    """The column name of a header cell ``name [unit]`` (a cell without a unit unchanged).
+
+    Examples
+    --------
+    >>> strip_unit("t_s [s]"), strip_unit("t_s")
+    ('t_s', 't_s')
+    """
+    cell = cell.strip()
+    if cell.endswith("]") and " [" in cell:
+        return cell[:cell.rindex(" [")].strip()
+    return cell

@@ -67,9 +67,9 @@ def test_out_dir_files(tmp_path):
     assert not [n for n in names if n.startswith(".")]  # no temporary files left
     assert (tmp_path / "pole_map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     rows = list(csv.reader(io.StringIO((tmp_path / "robustness.csv").read_text())))
-    assert rows[0][:3] == ["ratio", "max_pole_magnitude", "stable"] and len(rows) == 12
+    assert rows[0][:3] == ["ratio [-]", "max_pole_magnitude [-]", "stable [-]"] and len(rows) == 12
     sens = list(csv.reader(io.StringIO((tmp_path / "sensitivity.csv").read_text())))
-    assert sens[0][0] == "f_hz" and len(sens) == 401
+    assert sens[0][0] == "f_hz [Hz]" and len(sens) == 401
 
 
 @pytest.mark.parametrize("args, needle", [

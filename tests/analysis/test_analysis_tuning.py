@@ -56,7 +56,7 @@ def test_sweep_columns_match_direct_calls(config):
         assert row["reference_gain"] == pytest.approx(d.reference_gain, rel=1e-12)
         assert row["stable"] == d.rst.is_stable()
     csv_lines = tab.to_csv().splitlines()
-    assert csv_lines[0].split(",")[0] == "delta" and len(csv_lines) == 3
+    assert csv_lines[0].split(",")[0] == "delta [(scaled y)^-2]" and len(csv_lines) == 3
     assert tab.to_markdown().count("\n") == 3
     assert tab.as_dict()["values"] == [0.4, 5.0]
 

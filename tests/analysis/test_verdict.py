@@ -166,8 +166,8 @@ def test_sweep_np200_not_stable_in_table_json_and_csv(tmp_path):
     r = CliRunner().invoke(cli, [*args, "--out", str(tmp_path / "s"), "--quiet"])
     assert r.exit_code == 0, r.output
     with open(tmp_path / "s" / "sweep.csv") as f:
-        got = {int(row["gpc.Np"]): row for row in csv.DictReader(f)}
-    assert got[200]["stable"] == "False" and float(got[200]["max_pole_magnitude"]) > 1.0
+        got = {int(row["gpc.Np [samples]"]): row for row in csv.DictReader(f)}
+    assert got[200]["stable [-]"] == "False" and float(got[200]["max_pole_magnitude [-]"]) > 1.0
     r = CliRunner().invoke(cli, args)
     table = r.stdout.splitlines()
     assert "max |z|" in table[0]

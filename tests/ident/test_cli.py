@@ -24,7 +24,7 @@ def test_excite_json_and_files(tmp_path):
     for name in ("excitation.csv", "spectrum.png", "excite.json"):
         assert (tmp_path / name).stat().st_size > 0
     head = (tmp_path / "excitation.csv").read_text().splitlines()[0]
-    assert head == "t_s,r_A"  # units in the header names
+    assert head == "t_s [s],r_A [A]"  # units in the header, as sim.csv
     rows = (tmp_path / "excitation.csv").read_text().splitlines()[1:]
     assert len(rows) == s["period_samples"] * s["periods"]
 
@@ -47,7 +47,7 @@ def simulated(tmp_path_factory):
 
 def test_excite_simulate_writes_the_identify_format(simulated):
     head = (simulated / "experiment.csv").read_text().splitlines()[0]
-    assert head == "t_s,r_A,i_sq_ref_A,w_M_rad_s,w_L_rad_s"
+    assert head == "t_s [s],r_A [A],i_sq_ref_A [A],w_M_rad_s [rad/s],w_L_rad_s [rad/s]"
     d = read_csv(simulated / "experiment.csv")
     assert d.n == 30000 and abs(d.fs - 3000.0) < 1e-6
     assert (simulated / "experiment.png").stat().st_size > 0

@@ -81,7 +81,7 @@ def test_sweep_json_and_csv(tmp_path):
         for k in REQUIRED:
             assert k in x
     lines = csv_path.read_text().splitlines()
-    assert len(lines) == 7 and lines[0].startswith("sim.controller,plant.backlash_deg,")
+    assert len(lines) == 7 and lines[0].startswith("sim.controller [-],plant.backlash_deg [deg],")
 
 
 def test_sweep_grid_file_and_list_values(tmp_path):

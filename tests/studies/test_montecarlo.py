@@ -116,7 +116,7 @@ def test_cli_json_and_files(tmp_path):
     for v in s["probabilities"].values():
         assert v["ci95"][0] <= v["p"] <= v["ci95"][1]
     lines = (out / "results.csv").read_text().splitlines()
-    assert len(lines) == 13 and lines[0].startswith("index,J_load_ratio,")
+    assert len(lines) == 13 and lines[0].startswith("index [-],J_load_ratio [-],")
     for name in ("histograms.png", "failure_map.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert json.loads((out / "montecarlo.json").read_text())["probabilities"] == \

@@ -44,7 +44,7 @@ from gpcdrive.cli.execopts import (
 from gpcdrive.config import Config
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.errors import ConfigError
-from gpcdrive.fileio import csv_cell
+from gpcdrive.fileio import csv_cell, unit_header
 from gpcdrive.report import analysis_plots as ap
 from gpcdrive.studies.robustness import (
     analysis_study,
@@ -92,7 +92,8 @@ def write_outputs(out: Path, c: Config, d: GPCDesign, sens: SensitivityResult,
     ``responses`` also the simulated step responses of each tuning sweep (Figs. 8-9)."""
     files: dict[str, bytes | str] = {}
     cols, data = sens.table()
-    files["sensitivity.csv"] = _csv(cols, data.tolist())
+    sens_units = {f"{n}_db": u for n, u in SENS_UNITS.items()}
+    files["sensitivity.csv"] = _csv([unit_header(c, sens_units) for c in cols], data.tolist())
     by_order = {f"n = {n}": r for n, r in t_order_sensitivities(c).items()}
     files["sensitivity_T_orders.png"] = ap.figure_png(ap.plot_sensitivities(by_order))
     files["sensitivity_standard.png"] = ap.figure_png(
@@ -104,11 +105,11 @@ def write_outputs(out: Path, c: Config, d: GPCDesign, sens: SensitivityResult,
             for r, m, s, z, g, cr in zip(rob.values, rob.max_pole_magnitude, rob.stable,
                                          rob.resonant_damping, rob.small_gain_margin, crit,
                                          strict=True)]
-    files["robustness.csv"] = _csv(header, rows)
+    files["robustness.csv"] = _csv([f"{h} [-]" for h in header], rows)  # all dimensionless
     pole_rows = [[float(r), j, float(p.real), float(p.imag)]
                  for r, ps in zip(rob.values, rob.poles, strict=True)
                  for j, p in enumerate(ps) if np.isfinite(p)]
-    files["poles.csv"] = _csv(["ratio", "branch", "real", "imag"], pole_rows)
+    files["poles.csv"] = _csv(["ratio [-]", "branch [-]", "real [-]", "imag [-]"], pole_rows)
     files["pole_map.png"] = ap.figure_png(ap.plot_pole_map(rob))
     files["critical_poles.png"] = ap.figure_png(ap.plot_critical_magnitudes(rob))
     for t in tables:

@@ -34,7 +34,7 @@ from gpcdrive.cli.execopts import check_workers, executor_options, open_executor
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec import ChunkStore, run_study
 from gpcdrive.exec.chunked import atomic_write_lines
-from gpcdrive.fileio import csv_cell
+from gpcdrive.fileio import csv_cell, unit_header
 from gpcdrive.studies.montecarlo import (
     METRICS,
     PARAMS,
@@ -43,12 +43,16 @@ from gpcdrive.studies.montecarlo import (
 )
 
 CSV_COLUMNS = ("index", *PARAMS, "noise_seed", "stable", *METRICS, "violations")
+CSV_UNITS = {"index": "-", "J_load_ratio": "-", "c_T_ratio": "-", "d_T_ratio": "-",
+             "extra_dead_time": "samples", "noise_seed": "-", "stable": "-",
+             "max_pole_magnitude": "-", "violations": "-"}
+"""Units of the results.csv columns whose names do not state one (header ``name [unit]``)."""
 
 
 def _csv_lines(rows: Iterable[dict[str, Any]]) -> Iterator[str]:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(CSV_COLUMNS)
+    w.writerow([unit_header(c, CSV_UNITS) for c in CSV_COLUMNS])  # `name [unit]`
     yield buf.getvalue()
     for r in rows:
         buf.seek(0)

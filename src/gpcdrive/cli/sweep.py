@@ -30,7 +30,7 @@ from gpcdrive.config import SCHEMA, Config, load_file
 from gpcdrive.cost import check_simulation, check_sweep
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec.chunked import atomic_write_lines
-from gpcdrive.fileio import csv_cell
+from gpcdrive.fileio import csv_cell, unit_header
 from gpcdrive.jsonio import dumps
 from gpcdrive.studies.batch import SUMMARY_KEYS, check_grid, run_sweep, sweep_study
 
@@ -148,9 +148,23 @@ def csv_columns(keys: list[str]) -> list[str]:
 
 
 CSV_UNITS = {"iae": "rad", "run_iae": "rad", "final_speed_error": "rad/s",
-             "worst_final_speed_error": "rad/s"}
+             "worst_final_speed_error": "rad/s", "stable": "-", "worst_settling_text": "-",
+             "simulation_stable": "-", "linear_stable": "-", "stability_reason": "-",
+             "max_pole_magnitude": "-"}
 """Units of the sweep.csv metric columns whose names do not end in one (``_s``, ``_Nm``,
-``_A``, ``_pct``); the header says ``iae [rad]``. The JSON keys stay unchanged."""
+``_A``, ``_pct``: :func:`gpcdrive.fileio.unit_header` reads those); every header cell is
+``name [unit]`` as in ``sim.csv`` (``iae [rad]``, ``overshoot_pct [%]``, ``gpc.Np [samples]``:
+a grid key's unit from the configuration schema, ``[-]`` where it has none). The JSON keys
+stay unchanged."""
+
+
+def csv_header(col: str) -> str:
+    """The sweep.csv header cell of ``col`` (a grid key ``section.key`` or a metric)."""
+    if "." in col:
+        sec, _, key = col.partition(".")
+        f = SCHEMA.get(sec, {}).get(key)
+        return f"{col} [{(f.unit if f is not None else '') or '-'}]"
+    return unit_header(col, CSV_UNITS)
 
 
 def rows_csv(rows: Iterable[dict[str, Any]], keys: list[str]) -> Iterator[str]:
@@ -158,7 +172,7 @@ def rows_csv(rows: Iterable[dict[str, Any]], keys: list[str]) -> Iterator[str]:
     cols = csv_columns(keys)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow([f"{c} [{CSV_UNITS[c]}]" if c in CSV_UNITS else c for c in cols])
+    w.writerow([csv_header(c) for c in cols])
     yield buf.getvalue()
     for r in rows:
         buf.seek(0)

@@ -33,19 +33,26 @@ from gpcdrive.cli.execopts import scheduler_address
 from gpcdrive.cost import check_tune
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec import make_executor
-from gpcdrive.fileio import csv_cell
+from gpcdrive.fileio import csv_cell, unit_header
 from gpcdrive.report import tune_report as tr
 from gpcdrive.studies.autotune import comparison, tune_study, tuned_config
 from gpcdrive.tune.evaluate import TuneProblem
 from gpcdrive.tune.search import PARETO_KEYS
 from gpcdrive.tune.spec import PARAMETERS
 
+CSV_UNITS = {"Np": "samples", "Nu": "samples", "lam": "(scaled u)^-2", "tau": "-",
+             "T_order": "-", "delta_ramp": "-", "T2_r": "-", "T2_theta": "rad",
+             "N1_extra": "samples", "lam_ramp": "-", "max_pole_magnitude_over_set": "-",
+             "S_un_peak_db": "dB (A per rad/s)"}
+"""Units of the pareto.csv columns whose names do not state one (header ``name [unit]``; the
+gpc keys' units as in ``config show``)."""
+
 
 def _candidates_csv(pareto_search: list[dict[str, Any]]) -> str:
     """Parameters and objectives of every Pareto member (header only if there is none)."""
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=[*PARAMETERS, *PARETO_KEYS], extrasaction="ignore")
-    w.writeheader()
+    w.writerow({k: unit_header(k, CSV_UNITS) for k in w.fieldnames})  # `name [unit]`
     w.writerows({k: csv_cell(v) for k, v in r.items()} for r in pareto_search)
     return buf.getvalue()
 

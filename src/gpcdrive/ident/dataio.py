@@ -7,7 +7,8 @@ One header row whose names carry the units, then one row per sampling instant (u
 ``r_A`` is the excitation added to the current reference, ``i_sq_ref_A`` the total q-current
 reference given to the current loop, ``w_M_rad_s`` the measured motor speed, ``w_L_rad_s``
 (optional) the load speed. Column order is free; other columns are ignored. Lines starting
-with ``#`` are comments.
+with ``#`` are comments. A header cell may carry its unit in brackets as ``sim.csv`` does
+(``t_s [s]``, what ``gpcdrive excite`` writes); the bracket is ignored when matching names.
 
 Bad data raises :class:`DataError` (a ``ValueError``: exit code 2 in the CLI) with one line
 naming the column, the row and what is allowed.
@@ -23,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from gpcdrive.errors import GpcdriveError
+from gpcdrive.fileio import strip_unit, unit_header
 
 COLUMNS = ("t_s", "r_A", "i_sq_ref_A", "w_M_rad_s")
 """Required columns."""
@@ -143,7 +145,7 @@ def columns_csv(cols: list[tuple[str, np.ndarray]]) -> str:
     """CSV text of named columns (header row, then ``%.12g`` values)."""
     arr = np.column_stack([c for _, c in cols])
     buf = io.StringIO()
-    buf.write(",".join(n for n, _ in cols) + "\n")
+    buf.write(",".join(unit_header(n) for n, _ in cols) + "\n")  # `t_s [s]`, as sim.csv
     np.savetxt(buf, arr, delimiter=",", fmt="%.12g")
     return buf.getvalue()
 
@@ -226,7 +228,7 @@ def read_columns(path: str | Path, required: tuple[str, ...], optional: tuple[st
     if not rows:
         raise DataError(f"{what} {str(p)!r} is empty: allowed a header row "
                         f"{','.join(required)} and data rows")
-    header = [h.strip() for h in next(csv.reader([rows[0]]))]
+    header = [strip_unit(h) for h in next(csv.reader([rows[0]]))]  # `t_s [s]` or `t_s`
     missing = [c for c in required if c not in header]
     if missing:
         opt = f" (optional {', '.join(optional)})" if optional else ""

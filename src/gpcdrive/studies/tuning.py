@@ -30,11 +30,11 @@ import numpy as np
 from gpcdrive.analysis.metrics import run_metrics
 from gpcdrive.analysis.robustness import resonant_pole_damping, stability_boundary
 from gpcdrive.analysis.sensitivity import sensitivities
-from gpcdrive.config import Config
+from gpcdrive.config import SCHEMA, Config
 from gpcdrive.control.rst import RSTController, TimeDomainGPC
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.errors import ParameterError
-from gpcdrive.fileio import csv_cell
+from gpcdrive.fileio import csv_cell, unit_header
 from gpcdrive.sim.result import SimulationResult
 
 SWEEP_KEYS: dict[str, str] = {
@@ -51,6 +51,14 @@ ANALYSIS_COLUMNS = ("stable", "max_pole_magnitude", "resonant_zeta", "resonant_f
                     "reference_gain", "S_peak_db", "min_stable_ratio", "max_stable_ratio")
 SIM_COLUMNS = ("overshoot_pct", "settling_time_s", "peak_shaft_torque_Nm", "peak_current_A",
                "sim_stable")
+
+CSV_UNITS: dict[str, str] = {
+    "stable": "-", "max_pole_magnitude": "-", "resonant_zeta": "-", "reference_gain": "-",
+    "min_stable_ratio": "-", "max_stable_ratio": "-", "sim_stable": "-"}
+"""Units of the tuning CSV columns whose names do not state one (J_load ratios, pole
+magnitudes, ζ, gains: dimensionless); the swept parameter's unit is its configuration key's
+(``delta [(scaled y)^-2]``, ``Np [samples]``, ``[-]`` where none); header ``name [unit]`` as
+in ``sim.csv``."""
 
 
 @dataclass(frozen=True)
@@ -79,7 +87,10 @@ class TuningTable:
         """CSV text with a header row (parameter value first)."""
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
-        w.writerow([self.param, *self.columns])
+        sec, _, key = SWEEP_KEYS.get(self.param, "").partition(".")
+        f = SCHEMA.get(sec, {}).get(key)
+        units = {**CSV_UNITS, self.param: (f.unit if f is not None else "") or "-"}
+        w.writerow([unit_header(c, units) for c in (self.param, *self.columns)])
         for v, r in zip(self.values, self.rows, strict=True):
             w.writerow([csv_cell(v), *(csv_cell(r[c]) for c in self.columns)])
         return buf.getvalue()

@@ -16,7 +16,7 @@ import pytest
 import gpcdrive.config as cfg
 from gpcdrive.analysis import metrics_kernel as mk
 from gpcdrive.analysis.metrics import FIGURE_KEYS, run_metrics, step_metrics
-from gpcdrive.analysis.verdict import settling_text
+from gpcdrive.analysis.verdict import decay_time_s, settling_text
 
 # ---- the reference: the numpy implementation -------------------------------------------------
 
@@ -177,8 +177,15 @@ def test_run_metrics_equal_the_numpy_implementation_on_real_runs(ov):
     ref = ref_steps(r.t, r.w_ref, r.w_drive, r.M_shaft, r.i_sq_ref, steps, w0)
     per = ref or [ref_window(r.t, r.w_ref, r.w_drive, r.M_shaft, r.i_sq_ref, float(r.t[0]),
                              float(w0), float(w0), 10.0)]
-    for s in per:  # the run verdict joins the linear half in (analysis.verdict, unchanged)
-        s["stable"] = bool(s["converging"] and m["linear_stable"] is not False)
+    t_need = decay_time_s(m["max_pole_magnitude"], r.Ts, 10.0)
+    for s in per:  # the run verdict joins the linear half in (analysis.verdict)
+        # a window too short for the linear loop to decay into the band is inconclusive
+        s["inconclusive"] = bool(not s["converging"] and s["window_s"] < t_need
+                                 and np.all(np.isfinite(r.w_drive)))
+        s["evidence"] = ("converging" if s["converging"] else
+                         "inconclusive" if s["inconclusive"] else "not converging")
+        s["stable"] = bool((s["converging"] or s["inconclusive"])
+                           and m["linear_stable"] is not False)
     assert same(m["steps"], ref)
     assert all(same(m[k], per[0][k]) for k in FIGURE_KEYS)
     assert same(m["run_peak_shaft_torque_Nm"], float(np.max(np.abs(r.M_shaft))))

@@ -47,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from gpcdrive.analysis.verdict import settling_text, stability_verdict
+from gpcdrive.analysis.verdict import decay_time_s, settling_text, stability_verdict
 
 DECAY_FACTOR = 0.98
 """A window that has not settled counts as stable if its error envelope still decays by this
@@ -268,17 +268,38 @@ def run_metrics(result: Any, stable_tol_pct: float = 10.0) -> dict[str, Any]:
                                     float(w0), float(w0), stable_tol_pct)]
     else:
         per_eval = per
-    sim_ok = finite and all(s["converging"] for s in per_eval)
-    bad = [s for s in per_eval if not s["converging"]]
+    mag = getattr(result, "linear_max_pole_magnitude", None)
+    t_need = decay_time_s(mag, float(result.Ts), stable_tol_pct)
+    for s in per_eval:
+        # a finite window shorter than the linear loop needs to decay into the tolerance
+        # shows nothing either way: its evidence is inconclusive, not "not converging"
+        s["inconclusive"] = bool(finite and not s["converging"] and s["window_s"] < t_need)
+        s["evidence"] = ("converging" if s["converging"] else
+                         "inconclusive" if s["inconclusive"] else "not converging")
+    sim_ok = finite and all(s["converging"] or s["inconclusive"] for s in per_eval)
+    bad = [s for s in per_eval if not (s["converging"] or s["inconclusive"])]
+    short = [s for s in per_eval if s["inconclusive"]]
     detail = ("signals not finite" if not finite else
               "; ".join(f"no convergence after the step at {s['t_step_s']:g} s" for s in bad))
     t_end = float(result.t[-1]) if result.t.size else 0.0
-    verdict = stability_verdict(getattr(result, "linear_max_pole_magnitude", None), sim_ok,
-                                float(result.Ts), t_end, detail)
+    verdict = stability_verdict(mag, sim_ok, float(result.Ts), t_end, detail)
+    if short and sim_ok:
+        verdict["stability_reason"] = verdict["stability_reason"].replace(
+            " and the simulated response converges", "") + (
+            f"; the simulation does not contradict them but cannot confirm them: inconclusive "
+            f"window{'s' if len(short) > 1 else ''} after the step"
+            f"{'s' if len(short) > 1 else ''} at "
+            + ", ".join(f"{s['t_step_s']:g} s" for s in short)
+            + f": shorter than the {t_need:.3g} s the slowest closed-loop mode needs to decay "
+            f"to {stable_tol_pct:g} % (the verdict there rests on the poles)")
+    top_evidence = ("not converging" if not sim_ok else
+                    "inconclusive" if short else "converging")
     for s in per_eval:
-        s["stable"] = bool(s["converging"] and verdict["linear_stable"] is not False)
+        s["stable"] = bool((s["converging"] or s["inconclusive"])
+                           and verdict["linear_stable"] is not False)
     top: dict[str, Any] = _worst(per_eval)
     top.update(verdict)
+    top["simulation_evidence"] = top_evidence
     top["settled"] = all(s["settled"] for s in per_eval if s["w_to"] != s["w_from"])
     first = per_eval[0]
     top.update({k: first[k] for k in FIGURE_KEYS})

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["divergence_time_s", "settling_text", "stability_verdict"]
+__all__ = ["decay_time_s", "divergence_time_s", "settling_text", "stability_verdict"]
 
 
 def divergence_time_s(max_pole_magnitude: float, Ts: float) -> float:
@@ -35,6 +35,42 @@ def divergence_time_s(max_pole_magnitude: float, Ts: float) -> float:
     """
     lg = abs(math.log(max_pole_magnitude)) if max_pole_magnitude > 0 else math.inf
     return math.inf if lg == 0.0 else Ts / lg
+
+
+def decay_time_s(max_pole_magnitude: float | None, Ts: float, tol_pct: float) -> float:
+    """Time (s) the slowest mode of a stable linear loop needs to decay to ``tol_pct`` % of
+    its initial amplitude: ``ln(100 / tol_pct)`` e-fold times; 0 where there is no stable
+    linear loop to judge by (None, non-finite or max |z| >= 1).
+
+    A simulated step window shorter than this cannot show convergence of a linearly stable
+    loop: its evidence is inconclusive, not "not converging" (see
+    :func:`gpcdrive.analysis.metrics.run_metrics`).
+
+    Parameters
+    ----------
+    max_pole_magnitude : float or None
+        Largest closed-loop pole magnitude of the linear loop.
+    Ts : float
+        Sampling time (s).
+    tol_pct : float
+        Tolerance of the convergence test (% of the initial amplitude), > 0.
+
+    Returns
+    -------
+    float
+        The decay time (s).
+
+    Examples
+    --------
+    >>> round(decay_time_s(0.99902, 1 / 3000, 10.0), 3)  # the paper's design: e-fold 0.34 s
+    0.782
+    >>> decay_time_s(1.000056, 1 / 3000, 10.0)
+    0.0
+    """
+    if (max_pole_magnitude is None or not math.isfinite(max_pole_magnitude)
+            or not 0.0 < max_pole_magnitude < 1.0):
+        return 0.0
+    return divergence_time_s(max_pole_magnitude, Ts) * math.log(100.0 / tol_pct)
 
 
 def _fmt_s(t: float) -> str:

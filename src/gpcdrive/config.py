@@ -99,14 +99,10 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "torque_rated_Nm": pos(36.2, "rated motor torque for eq. (15) (5.5 kW / 151.8 rad/s, "
                                "assumed)", "Nm"),
     },
-    # [control]: fs and w_max_rad_s config only; dead_time, i_max from Scenario
+    # [control]: fs config only; dead_time, i_max, w_max_rad_s from Scenario
     "control": {
         "fs": pos(3000.0, "speed-control sampling frequency", "Hz", hi=1e7),
-        **_pick("control", "dead_time", "i_max"),
-        "w_max_rad_s": pos(None, "plausibility bound on |measured speed| and |reference| of the "
-                           "generated controller: samples beyond it are held like a non-finite "
-                           "sample (default: 4 x plant.speed_rated_rad_s)", "rad/s",
-                           optional=True),
+        **_pick("control", "dead_time", "i_max", "w_max_rad_s"),
     },
     # [gpc]: GPCSettings; the scaling keys build its Scaling (bases: Scaling.per_unit)
     "gpc": {
@@ -602,8 +598,25 @@ class Config:
         >>> sc.t_end, sc.steps, sc.i_max_A
         (0.5, ((0.1, 45.0),), 8.0)
         """
-        return Scenario(**{name: self[key.split(".")[0]][key.split(".")[1]]
-                           for name, (key, _) in fields_of(Scenario).items()})
+        values = {name: self[key.split(".")[0]][key.split(".")[1]]
+                  for name, (key, _) in fields_of(Scenario).items()}
+        values["w_max_rad_s"] = self.w_max_rad_s()  # the deployed bound, default resolved
+        return Scenario(**values)
+
+    def w_max_rad_s(self) -> float:
+        """The speed plausibility bound ``control.w_max_rad_s`` (rad/s), default 4 ×
+        ``plant.speed_rated_rad_s``: the bound of the simulated controller
+        (:meth:`scenario`), the generated C code, the FMU and the runtime built from here.
+
+        Examples
+        --------
+        >>> round(load().w_max_rad_s(), 6)
+        607.2
+        >>> load(overrides=["control.w_max_rad_s=300"]).scenario().w_max_rad_s
+        300.0
+        """
+        v = self["control"].get("w_max_rad_s")
+        return float(v) if v is not None else 4.0 * float(self["plant"]["speed_rated_rad_s"])
 
     def pi_gains(self) -> tuple[float, float]:
         """PI gains (k_p A s/rad, k_i A/rad) of ``[pi]`` for the configured (nominal) plant.

@@ -40,9 +40,9 @@ OWNERS = [(KIEL, KIEL), (NonlinearTwoMass, NonlinearTwoMass(KIEL)),
           (InductionMachineParams.kiel_5p5kw(), InductionMachineParams.kiel_5p5kw()),
           (PITuning, PITuning()), (PIFilters, PIFilters())]
 # keys of the derived sections that no dataclass owns (choices, mismatch, rated data, fs)
+# (control.w_max_rad_s is Scenario's: the simulated controller's plausibility bound)
 CONFIG_ONLY = {"plant.speed_rated_rad_s", "plant.torque_rated_Nm", "control.fs",
-               "control.w_max_rad_s", "gpc.scaling", "sim.controller", "sim.drive",
-               "sim.J_load_ratio"}
+               "gpc.scaling", "sim.controller", "sim.drive", "sim.J_load_ratio"}
 DERIVED_SECTIONS = ("plant", "control", "gpc", "sim", "drive", "machine", "pi")
 
 
@@ -86,7 +86,8 @@ def test_schema_defaults_build_the_default_objects():
     assert c.plant() == KIEL
     assert c.mechanics() == NonlinearTwoMass(KIEL)
     assert c.gpc_settings() == GPCSettings()
-    assert c.scenario() == Scenario()
+    # the plausibility bound's default is the drive's, resolved by Config (4 x speed_rated)
+    assert c.scenario() == Scenario(w_max_rad_s=4 * c["plant"]["speed_rated_rad_s"])
     assert c.machine() == InductionMachineParams.kiel_5p5kw()
     assert c.pi_tuning() == PITuning() and c.pi_filters() == PIFilters()
     assert c.foc_drive() == FOCDrive(NonlinearTwoMass(KIEL))

@@ -100,8 +100,10 @@ def test_config_builds_the_objects():
     drive = c.simulated_plant()
     assert isinstance(drive, g.FOCDrive) and drive.mechanics.backlash_deg == 1.0
     assert drive.mechanics.params.J_load == pytest.approx(0.8 * c.plant().J_load)
-    # Scenario.record() holds exactly the config keys it was built from
+    # Scenario.record() holds exactly the config keys it was built from (the plausibility
+    # bound with its default resolved: 4 x plant.speed_rated_rad_s, Config.w_max_rad_s)
     rec = sc.record()
     for sec, body in rec.items():
         for k, v in body.items():
-            assert c[sec][k] == v, f"{sec}.{k}"
+            want = c.w_max_rad_s() if (sec, k) == ("control", "w_max_rad_s") else c[sec][k]
+            assert want == v, f"{sec}.{k}"

@@ -9,9 +9,9 @@ from gpcdrive.config import Config
 
 
 def w_max_rad_s(c: Config) -> float:
-    """``control.w_max_rad_s``, default 4 × ``plant.speed_rated_rad_s`` (rad/s)."""
-    v = c["control"].get("w_max_rad_s")
-    return float(v) if v is not None else 4.0 * float(c["plant"]["speed_rated_rad_s"])
+    """``control.w_max_rad_s``, default 4 × ``plant.speed_rated_rad_s`` (rad/s): the bound
+    the simulations use too (:meth:`gpcdrive.config.Config.w_max_rad_s`)."""
+    return c.w_max_rad_s()
 
 
 def codegen_args(c: Config) -> dict[str, Any]:

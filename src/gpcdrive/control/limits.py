@@ -17,6 +17,13 @@ I_MAX = Field("float", 8.0, "limit of the q-current reference i_sq*", "A", key="
               lo=0.0, lo_open=True)
 """The declaration of the current limit (``Scenario.i_max_A`` holds it)."""
 
+W_MAX = Field("float", None, "plausibility bound on |measured speed| and |reference| of the "
+              "controller (simulated, generated, runtime): samples beyond it are held like a "
+              "non-finite sample (default: 4 x plant.speed_rated_rad_s)", "rad/s",
+              key="control.w_max_rad_s", lo=0.0, lo_open=True, optional=True)
+"""The declaration of the speed plausibility bound (``Scenario.w_max_rad_s`` holds it; the
+configuration resolves its default, :meth:`gpcdrive.config.Config.w_max_rad_s`)."""
+
 
 def check_i_max(value: Any, field: str = "control.i_max") -> float:
     """``value`` as a float if a valid current limit (:data:`I_MAX`), else raise
@@ -42,4 +49,4 @@ def check_i_max(value: Any, field: str = "control.i_max") -> float:
     return check_value(field, to_config_value(value), I_MAX)
 
 
-__all__ = ["I_MAX", "check_i_max"]
+__all__ = ["I_MAX", "W_MAX", "check_i_max"]

@@ -100,7 +100,7 @@ def build_foc_run(drive: FOCDrive, controller: Controller | None, scenario: Scen
     ``Ts`` gives the sampling time); ``excitation`` (A, one value per period from k = 0) is
     added to the speed controller's output instead (identification experiments)."""
     if controller is not None:
-        kind, coef, cstate, Ts = controller_parts(controller)
+        kind, coef, cstate, Ts = controller_parts(controller, scenario.w_max_rad_s)
     elif iq_ext is None or Ts is None:
         raise ParameterError("controller", None, "a GPCDesign, RST or PIController (None "
                              "only with iq_ext and Ts)")

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from gpcdrive.control.limits import I_MAX
+from gpcdrive.control.limits import I_MAX, W_MAX
 from gpcdrive.errors import ParameterError
 from gpcdrive.plant.discrete import DEAD_TIME
 from gpcdrive.schema import check_fields, param, shared, to_config_value
@@ -48,6 +48,12 @@ class Scenario:
         Load-torque steps (a step at t = 0 is the initial load torque).
     i_max_A : float
         Limit ±i_max of the q-current reference i_sq* (A).
+    w_max_rad_s : float or None
+        Plausibility bound of the speed controller on |measured speed| and |reference|
+        (rad/s): a sample beyond it is held like a non-finite one, as in the generated code.
+        None: the runtime's default (:data:`gpcdrive.control.rst.Y_MAX_DEFAULT`);
+        :meth:`gpcdrive.config.Config.scenario` sets ``control.w_max_rad_s`` (default
+        4 × ``plant.speed_rated_rad_s``).
     dead_time : int
         Dead time d of the current loop / PWM (control periods; the paper's d = 1).
     current_loop : {"deadtime", "first_order"}
@@ -83,6 +89,7 @@ class Scenario:
     load_steps: Pairs = param((), "pairs", "load-torque steps [[t_s, M_load_Nm], ...]",
                               key="sim.load_steps")
     i_max_A: float = shared(I_MAX)  # declared once, in control/limits.py
+    w_max_rad_s: float | None = shared(W_MAX)  # declared once, in control/limits.py
     dead_time: int = shared(DEAD_TIME)  # declared once, in plant/discrete.py
     current_loop: str = param("deadtime", "str", "actuator model", key="sim.current_loop",
                               choices=("deadtime", "first_order"))

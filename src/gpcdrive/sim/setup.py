@@ -18,6 +18,7 @@ import numpy as np
 
 from gpcdrive.control import kernels as ck
 from gpcdrive.control.pi import PIController
+from gpcdrive.control.rst import Y_MAX_DEFAULT, check_y_max, state_bound
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.design.rst import RST
 from gpcdrive.errors import ParameterError
@@ -46,15 +47,19 @@ def as_mechanics(plant: TwoMassParams | NonlinearTwoMass) -> NonlinearTwoMass:
 RST_COEF_CACHE_SIZE = 256
 """Packed RST coefficients remembered per process (per RST object): a batch that runs one
 design on many scenarios packs its deviation form once."""
-_rst_coef_cache: dict[int, tuple[RST, np.ndarray]] = {}
+_rst_coef_cache: dict[int, tuple[RST, np.ndarray, float]] = {}
 _rst_coef_lock = threading.Lock()
 
 
-def controller_parts(controller: Controller) -> tuple[int, np.ndarray, np.ndarray, float]:
+def controller_parts(controller: Controller, y_max: float | None = None
+                     ) -> tuple[int, np.ndarray, np.ndarray, float]:
     """``(kind, coef, state, Ts)`` of a speed controller for the kernels: a GPC design or an
     RST in its deviation form (RST kernel), or a PI controller (PI kernel; its gains and
     filters, not its running state). The state is not initialised: call
-    :func:`gpcdrive.sim.kernels.ctl_init`.
+    :func:`gpcdrive.sim.kernels.ctl_init`. ``y_max`` is the RST runtime's plausibility bound
+    on |y| and |w| (rad/s; ``Scenario.w_max_rad_s``), checked as
+    :class:`~gpcdrive.control.rst.RSTController` checks it; None: its default
+    :data:`~gpcdrive.control.rst.Y_MAX_DEFAULT`.
 
     Examples
     --------
@@ -68,15 +73,18 @@ def controller_parts(controller: Controller) -> tuple[int, np.ndarray, np.ndarra
     if isinstance(controller, RST):
         hit = _rst_coef_cache.get(id(controller))
         if hit is not None and hit[0] is controller:  # same object, not a recycled id
-            coef = hit[1].copy()
+            coef, per_rad_s = hit[1].copy(), hit[2]
         else:
             dev = controller.deviation_form()
             coef = ck.rst_pack(float(dev["gT1"]), np.asarray(dev["T"]), np.asarray(dev["Gamma"]),
                                np.asarray(dev["St"]), np.asarray(dev["gTt"]))
+            per_rad_s = state_bound(controller, 1.0, 0.0)
             with _rst_coef_lock:
-                _rst_coef_cache[id(controller)] = (controller, coef.copy())
+                _rst_coef_cache[id(controller)] = (controller, coef.copy(), per_rad_s)
                 while len(_rst_coef_cache) > RST_COEF_CACHE_SIZE:
                     _rst_coef_cache.pop(next(iter(_rst_coef_cache)))
+        # the bound of the deployed runtime (coefficient layout: control.kernels, y_max at 5)
+        coef[5] = check_y_max(Y_MAX_DEFAULT if y_max is None else y_max, per_rad_s)
         return sk.CTL_GPC, coef, np.zeros(ck.rst_state_size(coef)), controller.Ts
     if isinstance(controller, PIController):
         return sk.CTL_PI, controller.coef, np.zeros_like(controller.state), controller.Ts

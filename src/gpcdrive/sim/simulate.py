@@ -137,7 +137,7 @@ def pack_two_mass(plant: TwoMassParams | NonlinearTwoMass, controller: Controlle
     (301, (9, 301))
     """
     mech = as_mechanics(plant)
-    kind, coef, cstate, Ts = controller_parts(controller)
+    kind, coef, cstate, Ts = controller_parts(controller, scenario.w_max_rad_s)
     ms = mechanics_setup(mech, scenario, Ts)
     p = ms.plant
     ap = sk.act_pack(p.k_T, scenario.dead_time, scenario.current_loop == "first_order",

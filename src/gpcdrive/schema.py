@@ -259,10 +259,24 @@ def spec_of(cls: Any, name: str) -> Field:
     raise KeyError(name)
 
 
+_FIELDS: dict[type, tuple[tuple[str, str, Field], ...]] = {}
+"""``(attribute name, config key, Field)`` of the :func:`param` fields per dataclass, computed
+once per class (``dataclasses.fields`` walks the class on every call: ~7 µs per object built)."""
+
+
+def _param_fields(cls: Any) -> tuple[tuple[str, str, Field], ...]:
+    t = cls if isinstance(cls, type) else type(cls)
+    out = _FIELDS.get(t)
+    if out is None:
+        out = tuple((fl.name, fl.metadata[SPEC].key, fl.metadata[SPEC])
+                    for fl in dataclasses.fields(t) if SPEC in fl.metadata)
+        _FIELDS[t] = out
+    return out
+
+
 def fields_of(cls: Any) -> dict[str, tuple[str, Field]]:
     """``{attribute name: (config key, Field)}`` of every :func:`param` field of ``cls``."""
-    return {fl.name: (fl.metadata[SPEC].key, fl.metadata[SPEC])
-            for fl in dataclasses.fields(cls) if SPEC in fl.metadata}
+    return {name: (key, f) for name, key, f in _param_fields(cls)}
 
 
 def check_param(cls: Any, name: str, value: Any, *, required: bool = False) -> Any:
@@ -302,10 +316,22 @@ def check_fields(obj: Any, only: tuple[str, ...] | None = None) -> None:
     """Validate (and normalise in place) every :func:`param` field of the frozen dataclass
     ``obj`` against its :class:`Field`; sequences are stored as tuples. Raises
     :class:`~gpcdrive.errors.ParameterError` naming the configuration key."""
-    for name, (key, f) in fields_of(obj).items():
+    for name, key, f in _param_fields(obj):
         if only is not None and name not in only:
             continue
         v = getattr(obj, name)
+        kind, tv = f.kind, type(v)
+        # fast paths, the same checks as check_value for values already in normal form
+        # (a float for "float", an int for "int", ...): the value stays the very object
+        if (tv is float and kind == "float") or (tv is int and kind == "int"):
+            _check_range(key, v, f, v)
+            continue
+        if tv is str and kind == "str":
+            if f.choices and v not in f.choices:
+                raise f.fail(v, key)
+            continue
+        if tv is bool and kind == "bool":
+            continue
         out = check_value(key, to_config_value(v), f)
         if isinstance(out, list):
             out = tuple(tuple(x) if isinstance(x, list) else x for x in out)

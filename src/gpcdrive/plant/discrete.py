@@ -163,25 +163,38 @@ def check_sampling(plant: TwoMassParams, Ts: float) -> None:
     --------
     >>> check_sampling(TwoMassParams.kiel2010(), 1 / 3000)   # fine: |s|·Ts = 0.08
     """
-    keys = (f"plant.J_drive = {plant.J_drive:g}, plant.J_load = {plant.J_load:g}, "
-            f"plant.c_T = {plant.c_T:g}, plant.d_T = {plant.d_T:g}")
-    fs = f"control.fs = {1.0 / Ts:g}" if Ts > 0 else f"Ts = {Ts:g}"
+    _shaft_roots_checked(plant, Ts)
+
+
+def _fs_text(Ts: float) -> str:
+    return f"control.fs = {1.0 / Ts:g}" if Ts > 0 else f"Ts = {Ts:g}"
+
+
+def _shaft_roots_checked(plant: TwoMassParams, Ts: float) -> np.ndarray:
+    """:func:`check_sampling`, returning the continuous shaft-mode roots it computed (the
+    roots of ``J_d J_l s^2 + d_T J s + c_T J``, which the ZOH models reuse: one ``np.roots``
+    per discretisation instead of two, the very same numbers)."""
     with np.errstate(all="ignore"):
         coeffs = np.array([plant.J_drive * plant.J_load, plant.d_T * plant.J_total,
                            plant.c_T * plant.J_total])
         s = np.roots(coeffs) if np.all(np.isfinite(coeffs)) and coeffs[0] > 0 else [np.inf]
         fastest = float(np.max(np.abs(s))) * Ts if len(s) else 0.0
         gain = plant.k_T * Ts / plant.J_total
+    # the messages are formatted only when they are raised (a few µs per discretisation)
     if not math.isfinite(fastest) or fastest > MAX_MODE_TS:
-        raise ParameterError(f"the fastest shaft mode |s|·Ts of {keys}, {fs}",
+        keys = (f"plant.J_drive = {plant.J_drive:g}, plant.J_load = {plant.J_load:g}, "
+                f"plant.c_T = {plant.c_T:g}, plant.d_T = {plant.d_T:g}")
+        raise ParameterError(f"the fastest shaft mode |s|·Ts of {keys}, {_fs_text(Ts)}",
                              float(f"{fastest:.3g}"),
                              f"|s|·Ts <= {MAX_MODE_TS:g} (beyond it the sampled model is not "
                              "representable in double precision)")
     lo, hi = GAIN_PER_SAMPLE_RANGE
     if not (lo <= gain <= hi):
         raise ParameterError(f"the gain per sample k_T·Ts/(J_drive + J_load) of plant.k_T = "
-                             f"{plant.k_T:g}, {fs}, J_drive + J_load = {plant.J_total:g}",
+                             f"{plant.k_T:g}, {_fs_text(Ts)}, J_drive + J_load = "
+                             f"{plant.J_total:g}",
                              float(f"{gain:.3g}"), f"[{lo:g}, {hi:g}] rad/s per A")
+    return s  # type: ignore[return-value]  (an array whenever the checks passed)
 
 
 def discretize(plant: TwoMassParams, Ts: float, d: int = 1) -> DiscreteModel:
@@ -218,7 +231,7 @@ def discretize(plant: TwoMassParams, Ts: float, d: int = 1) -> DiscreteModel:
     """
     Ts = check_positive("Ts", Ts)
     d = check_dead_time(d)
-    check_sampling(plant, Ts)
+    s_res = _shaft_roots_checked(plant, Ts)
     Ac, Bc, Cc, _ = plant.state_space()
     n = Ac.shape[0]
     M = np.zeros((n + 1, n + 1))
@@ -226,9 +239,7 @@ def discretize(plant: TwoMassParams, Ts: float, d: int = 1) -> DiscreteModel:
     M[:n, n:] = Bc
     E = expm(M * Ts)
     Phi, Gam = E[:n, :n], E[:n, n:]
-    # continuous poles: s = 0 and the roots of J_d J_l s^2 + d_T J s + c_T J
-    s_res = np.roots([plant.J_drive * plant.J_load, plant.d_T * plant.J_total,
-                      plant.c_T * plant.J_total])
+    # continuous poles: s = 0 and the roots of J_d J_l s^2 + d_T J s + c_T J (s_res above)
     z_poles = np.concatenate([[1.0 + 0j], np.exp(s_res * Ts)])
     A = np.real(np.poly(z_poles))
     # Markov parameters h_k = C Phi^(k-1) Gam, k = 1..n
@@ -275,7 +286,7 @@ def discretize_with_current_lag(plant: TwoMassParams, Ts: float, d: int,
     Ts = check_positive("Ts", Ts)
     d = check_dead_time(d)
     tau = check_positive("tau_s", tau_s)
-    check_sampling(plant, Ts)
+    s_res = _shaft_roots_checked(plant, Ts)
     Am, Bm, Cm, _ = plant.state_space()
     n = Am.shape[0] + 1
     Ac = np.zeros((n, n))
@@ -291,8 +302,6 @@ def discretize_with_current_lag(plant: TwoMassParams, Ts: float, d: int,
     M[:n, n:] = Bc
     E = expm(M * Ts)
     Phi, Gam = E[:n, :n], E[:n, n:]
-    s_res = np.roots([plant.J_drive * plant.J_load, plant.d_T * plant.J_total,
-                      plant.c_T * plant.J_total])
     z_poles = np.concatenate([[1.0 + 0j], np.exp(s_res * Ts), [math.exp(-Ts / tau)]])
     A = np.real(np.poly(z_poles))
     h = np.zeros(n + 1)

@@ -31,8 +31,8 @@ from gpcdrive.ident.experiment import run_experiment
 from gpcdrive.ident.fit import identify
 from gpcdrive.ident.result import identified_config
 from gpcdrive.plant.two_mass import TwoMassParams
-from gpcdrive.tune.evaluate import TuneProblem, analyse_design, simulate_design, violation
-from gpcdrive.tune.search import tune
+from gpcdrive.tuner.evaluate import TuneProblem, analyse_design, simulate_design, violation
+from gpcdrive.tuner.search import tune
 
 PLANTS = {
     "A (49.7 Hz, J ratio 1.6)": TwoMassParams(0.05, 0.08, 3000.0, 0.3, 1.71),

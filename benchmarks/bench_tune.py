@@ -8,8 +8,8 @@ Measured in one run, side by side:
   plant of the set; full: + 6 time simulations), in this process;
 * the same coarse batch on 1 worker (in-process) and on 2 worker processes (speed-up);
 * side by side on 2 workers: the GPC-only search + re-verification of the paper's structure
-  (:func:`gpcdrive.tune.search.tune`, the tuner before issue #14) and the default
-  ``gpcdrive tune`` (:func:`gpcdrive.tune.duel.tune`: PI search, GPC search over the open
+  (:func:`gpcdrive.tuner.search.tune`, the tuner before issue #14) and the default
+  ``gpcdrive tune`` (:func:`gpcdrive.tuner.duel.tune`: PI search, GPC search over the open
   structures, duel refinement, re-verification of both fronts) — target <= 60 s for the
   latter, PI search included. The 1-min load average is recorded before and after: the
   machine is shared.
@@ -25,11 +25,11 @@ from concurrent.futures import ProcessPoolExecutor
 from _common import best_of, write
 
 from gpcdrive import config as cfg
-from gpcdrive.tune import TuneProblem, TuneSpec, evaluate, search, tune
-from gpcdrive.tune.pi_tune import baseline_candidate, evaluate_pi
-from gpcdrive.tune.search import sobol_candidates
-from gpcdrive.tune.search import tune as tune_gpc_only
-from gpcdrive.tune.spec import SearchSpace
+from gpcdrive.tuner import TuneProblem, TuneSpec, evaluate, search, tune
+from gpcdrive.tuner.pi_tune import baseline_candidate, evaluate_pi
+from gpcdrive.tuner.search import sobol_candidates
+from gpcdrive.tuner.search import tune as tune_gpc_only
+from gpcdrive.tuner.spec import SearchSpace
 
 TARGET_S = 60.0
 

@@ -17,9 +17,9 @@ import sys
 import time
 
 from gpcdrive import config
-from gpcdrive.tune.evaluate import TuneProblem
-from gpcdrive.tune.search import search
-from gpcdrive.tune.spec import SearchSpace
+from gpcdrive.tuner.evaluate import TuneProblem
+from gpcdrive.tuner.search import search
+from gpcdrive.tuner.spec import SearchSpace
 
 FIGS = ("settling_time_s", "min_damping_over_set", "peak_shaft_torque_Nm", "S_un_peak_db",
         "S_yn_peak_db", "S_peak_db", "CS_peak_db")

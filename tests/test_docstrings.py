@@ -32,8 +32,7 @@ MAIN_MODULES: tuple[str, ...] = (
 
 
 def _export(name: str) -> object:
-    # through the export table: ``gpcdrive.tune`` may be shadowed by the subpackage of that
-    # name once ``gpcdrive.tune.*`` has been imported
+    # through the export table (the lazy exports resolve to the same objects)
     return getattr(importlib.import_module(gpcdrive._EXPORTS[name]), name)
 
 

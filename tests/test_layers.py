@@ -29,7 +29,7 @@ LAYERS: dict[str, int] = {
     "analysis": 5,
     "config": 6,  # builds the objects of the layers below from a TOML document
     "exec": 6,    # executors: beside the studies that fan out, below them
-    "studies": 7, "tune": 7, "ident": 7, "codegen": 7,
+    "studies": 7, "tuner": 7, "ident": 7, "codegen": 7,
     "report": 8, "app": 8,
     "cli": 9,
 }
@@ -37,7 +37,7 @@ LAYERS: dict[str, int] = {
 lazy PEP 562 export table, is the package's face and is not part of the graph)."""
 
 FORBIDDEN: dict[str, set[str]] = {
-    "sim": {"config", "analysis", "report", "tune"},
+    "sim": {"config", "analysis", "report", "tuner"},
     "analysis": {"sim", "config", "report"},
     "codegen": {"config"},
 }

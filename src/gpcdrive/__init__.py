@@ -49,7 +49,7 @@ _EXPORTS: dict[str, str] = {
     "stability_boundary": "gpcdrive.analysis.robustness",
     "to_control": "gpcdrive.analysis.interop",
     "generate_c": "gpcdrive.codegen.c",
-    "tune": "gpcdrive.tune.search",
+    "tune": "gpcdrive.tuner.search",
 }
 
 __all__ = sorted([*_EXPORTS, "__version__"])

@@ -15,8 +15,8 @@ from click.testing import CliRunner
 from gpcdrive.cli.main import cli
 from gpcdrive.cli.tune import _candidates_csv
 from gpcdrive.ident.dataio import ExperimentData, read_csv, to_csv
-from gpcdrive.tune.search import PARETO_KEYS
-from gpcdrive.tune.spec import PARAMETERS
+from gpcdrive.tuner.search import PARETO_KEYS
+from gpcdrive.tuner.spec import PARAMETERS
 
 SHORT = ["--set", "sim.t_end=0.05", "--set", "sim.steps=[[0.005, 41.0], [0.03, 40.0]]",
          "--set", "gpc.Np=300"]

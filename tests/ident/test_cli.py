@@ -9,7 +9,7 @@ from click.testing import CliRunner
 from gpcdrive import config
 from gpcdrive.cli.main import cli
 from gpcdrive.ident.dataio import read_csv
-from gpcdrive.tune.evaluate import TuneProblem
+from gpcdrive.tuner.evaluate import TuneProblem
 
 UNLIKE_SET = ["--set", "plant.J_load=0.08", "--set", "plant.c_T=3000",
               "--set", "sim.noise_std_rad_s=0.03", "--set", "sim.current_loop=first_order"]

@@ -22,7 +22,7 @@ from typing import Any
 from gpcdrive.config import Config
 from gpcdrive.jsonio import jsonable
 from gpcdrive.studies.autotune import tune_study, tuned_config
-from gpcdrive.tune import TuneProblem
+from gpcdrive.tuner import TuneProblem
 
 BUDGETS: dict[str, dict[str, int] | None] = {
     # [tune] keys overridden by the budget (keys the schema does not have are ignored)

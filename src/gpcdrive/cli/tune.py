@@ -36,9 +36,9 @@ from gpcdrive.exec import make_executor
 from gpcdrive.fileio import csv_cell, unit_header
 from gpcdrive.report import tune_report as tr
 from gpcdrive.studies.autotune import comparison, tune_study, tuned_config
-from gpcdrive.tune.evaluate import TuneProblem
-from gpcdrive.tune.search import PARETO_KEYS
-from gpcdrive.tune.spec import PARAMETERS
+from gpcdrive.tuner.evaluate import TuneProblem
+from gpcdrive.tuner.search import PARETO_KEYS
+from gpcdrive.tuner.spec import PARAMETERS
 
 CSV_UNITS = {"Np": "samples", "Nu": "samples", "lam": "(scaled u)^-2", "tau": "-",
              "T_order": "-", "delta_ramp": "-", "T2_r": "-", "T2_theta": "rad",

@@ -45,7 +45,7 @@ class Executor(cf.Executor, ABC):
     """Runs tasks somewhere; one interface for the local pool and Dask.
 
     A :class:`concurrent.futures.Executor` (``submit``, ``map``, ``shutdown``), so code
-    written for one (e.g. :func:`gpcdrive.tune.search.tune`) takes either. Subclasses
+    written for one (e.g. :func:`gpcdrive.tuner.search.tune`) takes either. Subclasses
     implement :meth:`submit`, :meth:`as_completed`, :meth:`wait_first`, :attr:`n_workers` and
     :meth:`close`; a local pool also :meth:`restart` (after a worker died).
     ``with make_executor(...) as ex:`` closes it at the end.

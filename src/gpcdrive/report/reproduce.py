@@ -40,8 +40,8 @@ from gpcdrive.report.tune_report import verdict_text as tune_verdict_text
 from gpcdrive.studies.autotune import comparison, tune_study
 from gpcdrive.studies.robustness import j_load_boundary, t_order_sensitivities
 from gpcdrive.studies.tuning import computation_time_table, tuning_sweep
-from gpcdrive.tune.evaluate import TuneProblem
-from gpcdrive.tune.spec import PAPER_OPERATING_POINT
+from gpcdrive.tuner.evaluate import TuneProblem
+from gpcdrive.tuner.spec import PAPER_OPERATING_POINT
 
 # Paper values quoted for comparison (source in each name's comment)
 PAPER_RESONANCE_HZ = 40.3  # Sec. V

@@ -1,6 +1,6 @@
 """Figures and the HTML page of ``gpcdrive tune --out DIR``.
 
-Compute in :mod:`gpcdrive.tune`, plot here: the Pareto set, the robustness figures over the
+Compute in :mod:`gpcdrive.tuner`, plot here: the Pareto set, the robustness figures over the
 J_load ratio (tuned vs the paper's operating point vs the PI baseline) and the simulations of
 every plant of the set for each controller. Every function returns a Figure (no pyplot).
 """
@@ -39,7 +39,7 @@ def _margin_words(key: str, m: float) -> str:
 
 def verdict_text(s: Mapping[str, Any]) -> str:
     """The duel's verdict in words, built from the same margins as the ``duel`` record
-    (:func:`gpcdrive.tune.pareto.verdict`), so no printed number contradicts it."""
+    (:func:`gpcdrive.tuner.pareto.verdict`), so no printed number contradicts it."""
     parts = []
     head = ("the chosen GPC DOMINATES the tuned PI and the PI baseline on all five figures"
             if s["dominates_pi"] else
@@ -162,7 +162,7 @@ def plot_robustness(summaries: Mapping[str, Mapping[str, Any]]) -> Figure:
 def plot_runs(runs: Mapping[str, Mapping[str, Any]]) -> Figure:
     """Motor speed, shaft torque and i_sq* of every simulated plant, one column per controller.
 
-    ``runs``: name → :func:`gpcdrive.tune.evaluate.verify` output with ``keep_results``.
+    ``runs``: name → :func:`gpcdrive.tuner.evaluate.verify` output with ``keep_results``.
     """
     names = list(runs)
     fig = Figure(figsize=(4.0 * len(names) + 1.6, 8.0), layout="constrained")
@@ -341,8 +341,8 @@ def plot_duel(runs: Mapping[str, Mapping[str, Any]], s: Mapping[str, Any],
               sens: Mapping[str, Mapping[str, Any]] | None = None,
               names: Sequence[str] = ("tuned", "pi_tuned")) -> Figure:
     """The duel on the worst plant: speed, shaft torque and i_sq* of the chosen GPC and the
-    tuned PI (``runs`` of :func:`gpcdrive.tune.duel.comparison_runs`), and with ``sens``
-    (:func:`gpcdrive.tune.duel.duel_sensitivities`) their S_un, S_yn and |S|."""
+    tuned PI (``runs`` of :func:`gpcdrive.tuner.duel.comparison_runs`), and with ``sens``
+    (:func:`gpcdrive.tuner.duel.duel_sensitivities`) their S_un, S_yn and |S|."""
     i = worst_case_index(runs, names)
     fig = Figure(figsize=(11.0, 8.0), layout="constrained")
     ax = fig.subplots(2, 3)
@@ -429,7 +429,7 @@ def render_report(summary: Mapping[str, Any], runs: Mapping[str, Mapping[str, An
                   sens: Mapping[str, Mapping[str, Any]] | None = None) -> str:
     """The HTML page: the duel (fronts, worst-plant runs, sensitivities, verdict), then the
     tuned design vs the paper's point vs both PIs on one set. ``sens``: the curves of
-    :func:`gpcdrive.tune.duel.duel_sensitivities` (optional)."""
+    :func:`gpcdrive.tuner.duel.duel_sensitivities` (optional)."""
     summaries = {"tuned": summary, "paper": summary["paper_operating_point"],
                  "pi_tuned": summary["pi_tuned"], "pi": summary["pi_baseline"]}
     paper = summaries["paper"]

@@ -1,7 +1,7 @@
 """The robust auto-tuning study of a configuration: what ``gpcdrive tune`` and the
 reproduction report compute, in one place.
 
-* :func:`tune_study`: the GPC and PI searches of :func:`gpcdrive.tune.duel.tune` with the
+* :func:`tune_study`: the GPC and PI searches of :func:`gpcdrive.tuner.duel.tune` with the
   effort and specification of ``[tune]`` (verification over ``analysis.ratio_points``);
 * :func:`comparison`: the simulated runs of the chosen GPC, the paper's operating point, the
   tuned PI and the PI baseline on every plant of the set, their summaries and the duel's
@@ -15,10 +15,10 @@ from collections.abc import Callable
 from typing import Any
 
 from gpcdrive.config import Config
-from gpcdrive.tune.duel import comparison_runs, duel_sensitivities
-from gpcdrive.tune.duel import tune as run_tune
-from gpcdrive.tune.evaluate import TuneProblem, design_candidate
-from gpcdrive.tune.spec import PAPER_OPERATING_POINT
+from gpcdrive.tuner.duel import comparison_runs, duel_sensitivities
+from gpcdrive.tuner.duel import tune as run_tune
+from gpcdrive.tuner.evaluate import TuneProblem, design_candidate
+from gpcdrive.tuner.spec import PAPER_OPERATING_POINT
 
 
 def tune_study(c: Config, problem: TuneProblem, workers: int | None = None,
@@ -44,7 +44,7 @@ def tune_study(c: Config, problem: TuneProblem, workers: int | None = None,
     Returns
     -------
     dict
-        The ``tune --json`` object (see :func:`gpcdrive.tune.duel.tune`).
+        The ``tune --json`` object (see :func:`gpcdrive.tuner.duel.tune`).
     """
     t = c["tune"]
     return run_tune(problem, n_samples=t["samples"], refine_budget=t["refine_budget"],

@@ -16,7 +16,7 @@ from gpcdrive.analysis.metrics import run_metrics
 from gpcdrive.design.gpc import GPCSettings, design_gpc
 from gpcdrive.errors import ParameterError
 from gpcdrive.plant.discrete import discretize
-from gpcdrive.tune import (
+from gpcdrive.tuner import (
     PAPER_OPERATING_POINT,
     SearchSpace,
     TuneProblem,

@@ -1,7 +1,7 @@
 """What the tuner searches for: the specification, the uncertainty set and the search space.
 
 All three are frozen dataclasses of plain numbers, so a candidate evaluation
-(:func:`gpcdrive.tune.evaluate.evaluate`) receives everything it needs as picklable arguments
+(:func:`gpcdrive.tuner.evaluate.evaluate`) receives everything it needs as picklable arguments
 and can run in any process or on any machine.
 
 * :class:`UncertaintySet` — the plants the controller must cope with: the nominal plant with
@@ -202,7 +202,7 @@ class TuneSpec:
     CS_peak_db_max, S_peak_db_max : float or None
         Bounds of the peaks of the standard (not T-weighted) control sensitivity C/(1 + GC)
         and sensitivity 1/(1 + GC) (dB; default: none). Used by the duel's second
-        refinement (:mod:`gpcdrive.tune.duel`).
+        refinement (:mod:`gpcdrive.tuner.duel`).
     """
 
     max_pole_magnitude: float = 0.999

@@ -1,8 +1,8 @@
 """The robust tuning search: coarse global stage, local refinement, Pareto set, rejected regions.
 
 1. **Coarse stage** — scrambled Sobol points (``scipy.stats.qmc``) in the unit cube of
-   :class:`~gpcdrive.tune.spec.SearchSpace`, mapped to candidates, evaluated by
-   :func:`~gpcdrive.tune.evaluate.evaluate` in batches on an executor (default a local
+   :class:`~gpcdrive.tuner.spec.SearchSpace`, mapped to candidates, evaluated by
+   :func:`~gpcdrive.tuner.evaluate.evaluate` in batches on an executor (default a local
    ``ProcessPoolExecutor``; anything with ``submit() -> Future`` can be plugged in, e.g. a
    distributed one), with a tqdm progress bar.
 2. **Refinement** — a parallel pattern (compass) search from the best few candidates: each
@@ -30,8 +30,8 @@ from tqdm import tqdm
 
 from gpcdrive.errors import ParameterError
 from gpcdrive.exec import LocalExecutor
-from gpcdrive.tune.evaluate import TuneProblem, design_candidate, evaluate, objective, verify
-from gpcdrive.tune.spec import (
+from gpcdrive.tuner.evaluate import TuneProblem, design_candidate, evaluate, objective, verify
+from gpcdrive.tuner.spec import (
     CANDIDATE_DEFAULTS,
     PAPER_OPERATING_POINT,
     PARAMETERS,
@@ -478,7 +478,7 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
     """Search robust GPC settings and re-verify what is returned.
 
     Runs :func:`search` (the paper's operating point is one of the coarse candidates), then
-    re-verifies with :func:`~gpcdrive.tune.evaluate.verify` — analysis on a ``verify_points``
+    re-verifies with :func:`~gpcdrive.tuner.evaluate.verify` — analysis on a ``verify_points``
     ratio grid and time simulation of every plant incl. the backlash case — the ``n_verify``
     best candidates of the search and up to ``max_pareto`` members of its Pareto set (spread
     along the settling time); the chosen design is the best of those that pass, by the
@@ -530,7 +530,7 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
     A tiny search (a few candidates, no refinement, linear analysis only):
 
     >>> from gpcdrive import config
-    >>> from gpcdrive.tune.evaluate import TuneProblem
+    >>> from gpcdrive.tuner.evaluate import TuneProblem
     >>> pr = TuneProblem(config.load().data, simulate=False)
     >>> r = tune(pr, n_samples=4, refine_budget=0, n_starts=1, workers=1, verify_points=3,
     ...          max_pareto=1, n_verify=1)

@@ -8,17 +8,17 @@ import pytest
 from scipy.signal import lfilter
 
 from gpcdrive import config as cfg
-from gpcdrive.tune import pareto as pa
-from gpcdrive.tune.duel import duel_spec
-from gpcdrive.tune.evaluate import (
+from gpcdrive.tuner import pareto as pa
+from gpcdrive.tuner.duel import duel_spec
+from gpcdrive.tuner.evaluate import (
     PREFILTER_TOL,
     TuneProblem,
     analyse_design,
     pi_baseline_rst,
     prefiltered_steps,
 )
-from gpcdrive.tune.pi_tune import PISpace, baseline_candidate, evaluate_pi, pi_overrides
-from gpcdrive.tune.spec import UncertaintySet
+from gpcdrive.tuner.pi_tune import PISpace, baseline_candidate, evaluate_pi, pi_overrides
+from gpcdrive.tuner.spec import UncertaintySet
 
 TS = 1 / 3000
 

@@ -5,9 +5,9 @@ drives use — a first-order low-pass and a notch on the speed feedback, a first
 reference prefilter — is an RST controller too (:func:`~gpcdrive.control.pi.pi_feedback_rst`),
 so :func:`evaluate_pi` judges it with exactly the GPC's functions: closed-loop poles, resonant
 damping and S_un / S_yn peaks over the uncertainty set
-(:func:`~gpcdrive.tune.evaluate.analyse_design`), then the same time simulations
-(:func:`~gpcdrive.tune.evaluate.simulate_design`, the PI kernel with the candidate's
-``pi.*`` settings), and the same :class:`~gpcdrive.tune.spec.TuneSpec`.
+(:func:`~gpcdrive.tuner.evaluate.analyse_design`), then the same time simulations
+(:func:`~gpcdrive.tuner.evaluate.simulate_design`, the PI kernel with the candidate's
+``pi.*`` settings), and the same :class:`~gpcdrive.tuner.spec.TuneSpec`.
 
 A PI candidate is a dict of plain numbers: the rigid-body bandwidth ``bandwidth_hz`` and
 integral ratio ``ki_ratio`` (``k_p = 2 J ω_b / k_T``, ``k_i = ki_ratio · k_p ω_b / 2``; ratio 1
@@ -28,7 +28,7 @@ import numpy as np
 from gpcdrive.control.pi import PIFilters, loop_delay_s, pi_feedback_rst, tune_pi
 from gpcdrive.design.rst import RST
 from gpcdrive.errors import GpcdriveError, ParameterError
-from gpcdrive.tune.evaluate import (
+from gpcdrive.tuner.evaluate import (
     TuneProblem,
     analyse_design,
     objective,
@@ -204,7 +204,7 @@ def pi_rst_of(cand: dict[str, float], problem: TuneProblem) -> RST:
 
 
 def evaluate_pi(cand: dict[str, float], problem: TuneProblem) -> dict[str, Any]:
-    """Evaluate a PI candidate exactly as :func:`~gpcdrive.tune.evaluate.evaluate` does a
+    """Evaluate a PI candidate exactly as :func:`~gpcdrive.tuner.evaluate.evaluate` does a
     GPC one (same stages, figures, reasons, violation and objective).
 
     Parameters
@@ -216,7 +216,7 @@ def evaluate_pi(cand: dict[str, float], problem: TuneProblem) -> dict[str, Any]:
     Returns
     -------
     dict
-        The same keys as :func:`~gpcdrive.tune.evaluate.evaluate`.
+        The same keys as :func:`~gpcdrive.tuner.evaluate.evaluate`.
 
     Examples
     --------
@@ -257,7 +257,7 @@ def evaluate_pi_batch(cands: Sequence[dict[str, float]], problem: TuneProblem
 
 def verify_pi(cand: dict[str, float], problem: TuneProblem, ratio_points: int = 11,
               keep_results: bool = False) -> dict[str, Any]:
-    """Re-verify a PI candidate like :func:`~gpcdrive.tune.evaluate.verify` does a GPC one:
+    """Re-verify a PI candidate like :func:`~gpcdrive.tuner.evaluate.verify` does a GPC one:
     analysis (refined peaks) and simulation of every plant of a ``ratio_points`` grid."""
     dense = problem.with_ratio_points(ratio_points)
     out: dict[str, Any] = {"candidate": dict(cand), "controller": "pi"}

@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from gpcdrive.tune import pareto as pa
+from gpcdrive.tuner import pareto as pa
 
 
 def _rows(v):

@@ -12,7 +12,7 @@ pool or a distributed one — can run it. The order of work is cheapest first:
    case (the nonlinear plant), worst-case step-response figures.
 
 A candidate failing a stage is rejected with the reasons of that stage (names of
-:data:`gpcdrive.tune.spec.REASONS`) and is not simulated.
+:data:`gpcdrive.tuner.spec.REASONS`) and is not simulated.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from gpcdrive.design.rst import RST
 from gpcdrive.errors import GpcdriveError, ParameterError, UnstableDesignWarning
 from gpcdrive.plant.discrete import DiscreteModel, discretize
 from gpcdrive.plant.two_mass import TwoMassParams
-from gpcdrive.tune.spec import PlantCase, SearchSpace, TuneSpec, UncertaintySet
+from gpcdrive.tuner.spec import PlantCase, SearchSpace, TuneSpec, UncertaintySet
 
 T_STEP_S = 0.01
 """Time of the first reference step of the tuning scenario (s)."""

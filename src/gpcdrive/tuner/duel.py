@@ -2,13 +2,13 @@
 
 :func:`tune` (the entry point of ``gpcdrive tune``):
 
-1. **PI search** — Sobol points of :class:`~gpcdrive.tune.pi_tune.PISpace` (gains and
+1. **PI search** — Sobol points of :class:`~gpcdrive.tuner.pi_tune.PISpace` (gains and
    filters) plus the untuned ``[pi]`` rule, evaluated by
-   :func:`~gpcdrive.tune.pi_tune.evaluate_pi` (same spec, plants and figures as the GPC),
+   :func:`~gpcdrive.tuner.pi_tune.evaluate_pi` (same spec, plants and figures as the GPC),
    compass refinement from the best few; the PI's Pareto front over the five figures of
-   :data:`~gpcdrive.tune.pareto.DUEL_KEYS`; its members (spread + knee) and the baseline
+   :data:`~gpcdrive.tuner.pareto.DUEL_KEYS`; its members (spread + knee) and the baseline
    re-verified on the dense grid; ``pi_tuned`` is the knee of the verified front.
-2. **GPC search** — :func:`~gpcdrive.tune.search.search` (coarse Sobol + refinement on the
+2. **GPC search** — :func:`~gpcdrive.tuner.search.search` (coarse Sobol + refinement on the
    configured objective) over the GPC structures of the search space.
 3. **Duel refinements** — the GPC refinement again, now against the spec tightened to the
    figures of ``pi_tuned`` and ``pi_baseline`` (each bound just beyond the better PI's
@@ -36,9 +36,9 @@ from scipy.stats import qmc
 
 from gpcdrive.analysis.sensitivity import sensitivities
 from gpcdrive.errors import ParameterError
-from gpcdrive.tune import pareto as pa
-from gpcdrive.tune.evaluate import TuneProblem, design_candidate, objective, verify, violation
-from gpcdrive.tune.pi_tune import (
+from gpcdrive.tuner import pareto as pa
+from gpcdrive.tuner.evaluate import TuneProblem, design_candidate, objective, verify, violation
+from gpcdrive.tuner.pi_tune import (
     PI_PARAMETERS,
     PISpace,
     baseline_candidate,
@@ -47,7 +47,7 @@ from gpcdrive.tune.pi_tune import (
     refine_unit,
     verify_pi,
 )
-from gpcdrive.tune.search import (
+from gpcdrive.tuner.search import (
     FIGURE_KEYS,
     PARETO_KEYS,
     Evaluator,
@@ -57,7 +57,7 @@ from gpcdrive.tune.search import (
     score,
     search,
 )
-from gpcdrive.tune.spec import PAPER_OPERATING_POINT, PARAMETERS, REASONS, TuneSpec
+from gpcdrive.tuner.spec import PAPER_OPERATING_POINT, PARAMETERS, REASONS, TuneSpec
 
 DUEL_MARGIN: dict[str, float] = {"settling_time_s": 1.0, "min_damping_over_set": 0.005,
                                  "peak_shaft_torque_Nm": 0.005, "S_un_peak_db": 0.1,
@@ -71,7 +71,7 @@ def duel_spec(problem: TuneProblem, rivals: Sequence[dict[str, Any]],
               standard: bool = False) -> TuneSpec:
     """``problem.spec`` tightened so that meeting it means beating every rival on all five
     figures (by :data:`DUEL_MARGIN`); with ``standard`` the noise figures are the standard
-    forms |CS| and |S| (:data:`~gpcdrive.tune.pareto.STANDARD_KEYS`) instead of the paper's
+    forms |CS| and |S| (:data:`~gpcdrive.tuner.pareto.STANDARD_KEYS`) instead of the paper's
     S_un and S_yn (whose spec bounds then stay as configured)."""
     sp = problem.spec
     Ts = problem.Ts
@@ -150,7 +150,7 @@ def _map(fn: Callable[..., Any], items: Sequence[Any], problem: TuneProblem, poi
 
 def summary(v: dict[str, Any], problem: TuneProblem) -> dict[str, Any]:
     """The JSON form of a verified result: GPC (``settings`` + figures, as
-    :func:`~gpcdrive.tune.search._summary`) or PI (``parameters`` + the same figure keys).
+    :func:`~gpcdrive.tuner.search._summary`) or PI (``parameters`` + the same figure keys).
     Both carry ``controller`` and ``parameters`` (the searched candidate)."""
     if v.get("controller") == "pi":
         out: dict[str, Any] = {"settings": None}
@@ -207,7 +207,7 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
     ----------
     problem : TuneProblem
     n_samples, refine_budget, n_starts, seed : int
-        GPC search effort (see :func:`~gpcdrive.tune.search.search`).
+        GPC search effort (see :func:`~gpcdrive.tuner.search.search`).
     executor : Executor, optional
         Anything with ``submit(fn, *args) -> Future`` (default: a local process pool of
         ``workers``; ``workers=1``: in this process).

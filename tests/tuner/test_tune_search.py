@@ -14,7 +14,7 @@ from gpcdrive import config as cfg
 from gpcdrive.analysis.metrics import run_metrics
 from gpcdrive.design.gpc import GPCSettings, design_gpc
 from gpcdrive.plant.discrete import discretize
-from gpcdrive.tune import (
+from gpcdrive.tuner import (
     PAPER_OPERATING_POINT,
     SearchSpace,
     TuneProblem,
@@ -25,8 +25,8 @@ from gpcdrive.tune import (
     search,
     tune,
 )
-from gpcdrive.tune.evaluate import design_candidate
-from gpcdrive.tune.search import PARETO_KEYS, dominates, score, sobol_candidates
+from gpcdrive.tuner.evaluate import design_candidate
+from gpcdrive.tuner.search import PARETO_KEYS, dominates, score, sobol_candidates
 
 SPEC = TuneSpec(max_pole_magnitude=0.999, zeta_min=0.05, S_un_peak_db_max=None,
                 S_yn_peak_db_max=None, overshoot_pct_max=10.0, settling_time_s_max=0.25)

@@ -312,6 +312,34 @@ def to_config_value(v: Any) -> Any:
     return v
 
 
+def _normal_ok(v: tuple, f: Field) -> bool:
+    """True if ``v`` is a "floats" or "pairs" value in stored form (tuples of floats) that
+    :func:`check_value` accepts; False sends it through :func:`check_value` (its message)."""
+    if f.kind == "floats":
+        if not v:
+            return False
+        for x in v:
+            if type(x) is not float:
+                return False
+            try:
+                _check_range(f.key, x, f, x)
+            except ParameterError:
+                return False
+        return True
+    if len(v) < f.min_items:
+        return False
+    last = -math.inf
+    for item in v:
+        if type(item) is not tuple or len(item) != 2:
+            return False
+        a, b = item
+        if (type(a) is not float or type(b) is not float or not math.isfinite(a)
+                or not math.isfinite(b) or a < 0 or a < last):
+            return False
+        last = a
+    return True
+
+
 def check_fields(obj: Any, only: tuple[str, ...] | None = None) -> None:
     """Validate (and normalise in place) every :func:`param` field of the frozen dataclass
     ``obj`` against its :class:`Field`; sequences are stored as tuples. Raises
@@ -332,6 +360,8 @@ def check_fields(obj: Any, only: tuple[str, ...] | None = None) -> None:
             continue
         if tv is bool and kind == "bool":
             continue
+        if tv is tuple and kind in ("floats", "pairs") and _normal_ok(v, f):
+            continue  # stored as tuples of floats already and valid: check_value keeps them
         out = check_value(key, to_config_value(v), f)
         if isinstance(out, list):
             out = tuple(tuple(x) if isinstance(x, list) else x for x in out)

@@ -125,16 +125,41 @@ def cached_design(c: Config) -> GPCDesign:
     return d
 
 
+DESIGN_KEYS = frozenset({"plant.J_drive", "plant.J_load", "plant.c_T", "plant.d_T", "plant.k_T",
+                         "control.fs", "control.dead_time", "sim.controller"})
+"""Override keys that change a scenario's design (with every ``gpc.*`` key): the keys of
+:func:`_design_key`, and the controller choice."""
+
+
+def changes_design(keys: Iterable[str]) -> bool:
+    """True if overriding ``keys`` can change the design :func:`cached_design` returns."""
+    return any(k in DESIGN_KEYS or str(k).startswith("gpc.") for k in keys)
+
+
+def chunk_design(base_data: Mapping[str, Any], keys: Iterable[str]) -> GPCDesign | None:
+    """The design shared by every scenario of a chunk that overrides only ``keys``, or None
+    (the keys change the design, or the controller is not the GPC): looked up once per chunk
+    instead of once per scenario; the same object :func:`cached_design` returns for each."""
+    if changes_design(keys) or base_data["sim"]["controller"] != "gpc":
+        return None
+    return cached_design(Config(base_data))
+
+
 def scenario_metrics(base_data: Mapping[str, Any], overrides: Mapping[str, Any],
-                     keep_steps: bool = True) -> dict[str, Any]:
+                     keep_steps: bool = True, *,
+                     design: GPCDesign | None = None) -> dict[str, Any]:
     """Simulate one scenario; returns its overrides and metrics (one table row).
 
     Keys: the override keys (``"section.key"``), then :data:`SUMMARY_KEYS` (first step at
     top level, ``stable`` for the whole run), ``max_pole_magnitude`` of the simulated loop's
-    linear part when the run reports it, and, with ``keep_steps``, ``steps``.
+    linear part when the run reports it, and, with ``keep_steps``, ``steps``. ``design``:
+    the scenario's GPC design if known (:func:`chunk_design`), else :func:`cached_design`.
     """
     c = scenario_config(base_data, overrides)
-    design = cached_design(c) if c["sim"]["controller"] == "gpc" else None
+    if c["sim"]["controller"] != "gpc":
+        design = None
+    elif design is None:
+        design = cached_design(c)
     m = c.simulate(design).metrics()
     row: dict[str, Any] = dict(overrides)
     row.update({k: m[k] for k in SUMMARY_KEYS})
@@ -153,11 +178,13 @@ def batch_task(payload: Mapping[str, Any], start: int, stop: int) -> list[dict[s
     """
     base, keep = payload["base"], payload["keep_steps"]
     if "grid" in payload:
-        return [scenario_metrics(base, grid_point(payload["grid"], i), keep)
+        d = chunk_design(base, payload["grid"])
+        return [scenario_metrics(base, grid_point(payload["grid"], i), keep, design=d)
                 for i in range(start, stop)]
     off = payload["offset"]
-    return [scenario_metrics(base, payload["overrides"][i - off], keep)
-            for i in range(start, stop)]
+    chunk = [payload["overrides"][i - off] for i in range(start, stop)]
+    d = chunk_design(base, {k for o in chunk for k in o})
+    return [scenario_metrics(base, o, keep, design=d) for o in chunk]
 
 
 def _slice_overrides(payload: Mapping[str, Any], start: int, stop: int) -> dict[str, Any]:

@@ -28,6 +28,9 @@ import threading
 from collections import OrderedDict
 from typing import Any
 
+import numpy as np
+
+from gpcdrive import poly
 from gpcdrive.control.pi import PIController
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.design.rst import RST
@@ -103,6 +106,36 @@ def linear_loop(params: TwoMassParams, controller: GPCDesign | RST | PIControlle
     return controller_rst(controller, model), model
 
 
+_R_DELTA_CACHE_SIZE = 256
+_r_delta: OrderedDict[int, tuple[RST, np.ndarray, np.ndarray]] = OrderedDict()
+_ONE = np.array([1.0])
+
+
+def _max_pole_magnitude(rst: RST, model: DiscreteModel) -> float:
+    """``rst.max_pole_magnitude(model)``, the same operations on the same numbers (bit for
+    bit: ``tests/sim/test_linear_fast.py``) without their per-call overhead: ``R·Δ`` of
+    :func:`~gpcdrive.design.rst.closed_loop_polynomial` is computed once per RST object and
+    the products and the zero-padded sum are done on the float arrays directly (a Monte-Carlo
+    checks every drawn plant against one controller)."""
+    rst.model.check_timebase(model.Ts)
+    with _linear_lock:
+        hit = _r_delta.get(id(rst))
+    if hit is None or hit[0] is not rst:  # not cached, or a recycled id
+        R = poly.as_poly(rst.R)
+        hit = (rst, np.convolve(np.convolve(_ONE, R), poly.DELTA), poly.as_poly(rst.S))
+        with _linear_lock:
+            _r_delta[id(rst)] = hit
+            while len(_r_delta) > _R_DELTA_CACHE_SIZE:
+                _r_delta.popitem(last=False)
+    _, r_delta, S = hit
+    # poly.add(poly.mul(R, DELTA, A), poly.mul(num, S)), spelled out
+    p = np.convolve(r_delta, model.A)
+    q = np.convolve(np.convolve(_ONE, model.num), S)
+    n = max(p.size, q.size)
+    P = np.pad(p, (0, n - p.size)) + np.pad(q, (0, n - q.size))
+    return float(np.max(np.abs(poly.roots_z(P))))
+
+
 def linear_max_pole_magnitude(params: TwoMassParams,
                               controller: GPCDesign | RST | PIController, scenario: Any,
                               current_loop: str | None = None) -> float:
@@ -125,7 +158,7 @@ def linear_max_pole_magnitude(params: TwoMassParams,
     if hit is not None and hit[0] is controller:  # same object, not a recycled id
         return hit[1]
     rst, model = linear_loop(params, controller, scenario, current_loop)
-    mag = rst.max_pole_magnitude(model)
+    mag = _max_pole_magnitude(rst, model)
     with _linear_lock:
         _linear_cache[key] = (controller, mag)
         while len(_linear_cache) > LINEAR_CACHE_SIZE:

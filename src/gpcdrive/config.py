@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 from gpcdrive.control.pi_settings import PIFilters, PITuning, loop_delay_s
 from gpcdrive.cost import check_simulation
 from gpcdrive.design.gpc import GPCDesign, GPCSettings, Scaling, design_gpc
+from gpcdrive.design.tune_params import TUNE_FIELDS
 from gpcdrive.errors import ConfigError, ParameterError
 from gpcdrive.fileio import read_input_text
 from gpcdrive.plant.discrete import DiscreteModel, discretize
@@ -145,81 +146,10 @@ SCHEMA: dict[str, dict[str, Field]] = {
                    "start_magnetised", "est_R_r_ratio", "est_L_m_ratio"),
     # [machine]: InductionMachineParams (+ kiel_5p5kw values)
     "machine": _pick("machine", "pole_pairs", "R_s", "R_r", "L_m", "L_ls", "L_lr"),
-    "tune": {
-        # uncertainty set (J_load range: analysis.ratio_min .. analysis.ratio_max)
-        "ratio_points": _int(5, "J_load ratio grid of the search (the verification uses "
-                             "analysis.ratio_points)", 2, 1000),
-        "c_T_scales": Field("floats", [1.0], "c_T multipliers of the uncertainty set",
-                            lo=0.0, lo_open=True),
-        "d_T_scales": Field("floats", [1.0], "d_T multipliers of the uncertainty set",
-                            lo=0.0, lo_open=True),
-        "extra_dead_times": _int(0, "the set holds dead times d .. d + extra", 0, 100,
-                                 "samples"),
-        "backlash_deg": nonneg(2.52, "backlash gap of the extra simulated case (paper Fig. 7; "
-                               "0: none)", "deg", hi=360.0, hi_open=True),
-        # specification, worst case over the set
-        "max_pole_magnitude": Field("float", 0.999, "largest closed-loop pole magnitude",
-                                    lo=0.0, lo_open=True, hi=1.0),
-        "zeta_min": Field("float", 0.1, "smallest damping ratio of the resonant pole pair",
-                          lo=0.0, hi=1.0, hi_open=True),
-        "zeta_min_all_modes": Field("float", 0.1, "smallest damping ratio of every "
-                                    "oscillatory closed-loop pair, incl. the one near the "
-                                    "antiresonance (0: no bound)", lo=0.0, hi=1.0,
-                                    hi_open=True),
-        "S_un_peak_db_max": Field("float", 50.0, "largest peak of S_un (eq. 21)", "dB"),
-        "S_yn_peak_db_max": Field("float", 12.5, "largest peak of S_yn (eq. 22)", "dB"),
-        "overshoot_pct_max": pos(10.0, "largest overshoot of either step", "%"),
-        "settling_time_s_max": pos(0.25, "largest 2 % settling time of either step", "s"),
-        "peak_shaft_torque_Nm_max": pos(None, "largest |shaft torque| (unset: no bound)", "Nm",
-                                        optional=True),
-        "peak_current_A_max": pos(None, "largest |i_sq*| (unset: no bound; the runtime clips "
-                                  "to control.i_max)", "A", optional=True),
-        "objective": _choice("settling_time_s", "minimised among designs meeting the spec "
-                             "(worst case; 'damping' maximises the least damped pair)",
-                             "settling_time_s", "peak_shaft_torque_Nm", "S_un_peak_db",
-                             "max_pole_magnitude_over_set", "damping"),
-        # scenario of the simulations
-        "step_rad_s": Field("float", 10.0, "reference step from sim.w0, and back", "rad/s"),
-        "hold_s": pos(0.3, "duration of each of the two steps", "s", hi=100.0),
-        # search space
-        "Np_min": _int(10, "smallest prediction horizon", 1, 100_000, "samples"),
-        "Np_max": _int(600, "largest prediction horizon", 1, 100_000, "samples"),
-        "Nu_max": _int(8, "largest control horizon", 1, 100, "samples"),
-        "lam_min": pos(1e-3, "smallest control weighting lambda", "A^-2"),
-        "lam_max": pos(1e3, "largest control weighting lambda", "A^-2"),
-        "delta": pos(0.4, "fixed command weighting (only lambda/delta matters)", "(rad/s)^-2"),
-        "tau_min": Field("float", 0.5, "smallest T-filter root", lo=0.0, hi=1.0, hi_open=True),
-        "tau_max": Field("float", 0.99, "largest T-filter root", lo=0.0, hi=1.0, hi_open=True),
-        "T_order_max": _int(3, "largest T-filter order n", 0, 10),
-        "delta_ramp_max": nonneg(2.0, "weight sequences: search delta(j) = delta (k/N)^ramp "
-                                 "with ramp in [0, delta_ramp_max] (0: constant weights)"),
-        "lam_ramp_max": nonneg(2.0, "weight sequences: search lambda(j) = lambda j^ramp with "
-                               "ramp in [0, lam_ramp_max] (0: constant lambda)"),
-        "T2_r_max": Field("float", 0.95, "full T: search an extra root pair r e^(+-j theta) "
-                          "of T, r in [0, T2_r_max], theta in [0, pi] (0: paper's T)",
-                          lo=0.0, hi=1.0, hi_open=True),
-        "N1_extra_max": _int(3, "search N1 = max(d, 1) .. max(d, 1) + N1_extra_max", 0, 1000,
-                             "samples"),
-        "prefilter_hz_min": pos(2.0, "GPC reference prefilter: smallest searched corner",
-                                "Hz"),
-        "prefilter_hz_max": nonneg(0.0, "GPC reference prefilter: largest searched corner "
-                                   "(a quarter of the coordinate is 'none'; 0: not searched "
-                                   "- the default: it costs 15x per simulation and did not "
-                                   "help on kiel2010, docs/tuning.md)", "Hz"),
-        "pi_samples": _int(1024, "Sobol points of the PI search (gains and filters)", 1,
-                           10_000_000),
-        "pi_refine_budget": _int(150, "candidates of the PI refinement", 0, 1_000_000),
-        "duel_budget": _int(200, "candidates of the GPC refinement against the tuned PI's "
-                            "figures (0: none)", 0, 1_000_000),
-        # search effort
-        "samples": _int(2048, "Sobol points of the coarse stage", 1, 10_000_000),
-        "refine_budget": _int(150, "candidates of the local refinement", 0, 1_000_000),
-        "refine_starts": _int(3, "refinement starts (best coarse candidates)", 1, 100),
-        "seed": _int(0, "Sobol scrambling seed", 0, 2**32 - 1),
-        "workers": _int(0, "worker processes (0: all cores)", 0, 1024),
-        "freq_points": _int(512, "frequency points of the sensitivity peaks", 16, 100_000),
-        "max_pareto": _int(8, "Pareto members re-verified and returned", 0, 1000),
-    },
+    # [tune]: UncertaintySet, TuneSpec, SearchSpace, TuneProblem (their Field objects) and
+    # TuneEffort, declared in design/tune_params.py (the tuner sits above this module)
+    "tune": {k: dataclasses.replace(f, default=to_config_value(f.default))
+             for k, f in TUNE_FIELDS.items()},
     "excite": {  # identification experiment (gpcdrive excite, docs/identification.md)
         "signal": _choice("multisine", "excitation: Schroeder-phased multisine (flat "
                           "amplitude spectrum f_min_hz .. f_max_hz) or PRBS (maximum-length "

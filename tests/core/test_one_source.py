@@ -21,14 +21,17 @@ import pytest
 import gpcdrive.config as cfg
 from gpcdrive.control.pi_settings import PIFilters, PITuning, tune_pi
 from gpcdrive.design.gpc import GPCSettings, Scaling, t_filter
+from gpcdrive.design.tune_params import TuneEffort
 from gpcdrive.errors import ConfigError, ParameterError
 from gpcdrive.plant.discrete import discretize
 from gpcdrive.plant.machine import InductionMachineParams
 from gpcdrive.plant.nonlinear import NonlinearTwoMass
 from gpcdrive.plant.two_mass import TwoMassParams
-from gpcdrive.schema import SPEC, to_config_value
+from gpcdrive.schema import SPEC, fields_of, to_config_value
 from gpcdrive.sim.drive import FOCDrive
 from gpcdrive.sim.scenario import Scenario
+from gpcdrive.tuner.evaluate import OBJECTIVES, TuneProblem
+from gpcdrive.tuner.spec import SearchSpace, TuneSpec, UncertaintySet
 
 KIEL = TwoMassParams.kiel2010()
 # per owning dataclass: where the configuration defaults come from (the class: its field
@@ -38,12 +41,16 @@ OWNERS = [(KIEL, KIEL), (NonlinearTwoMass, NonlinearTwoMass(KIEL)),
           (Scaling.per_unit(151.8, 8.0), Scaling.per_unit(151.8, 8.0)),
           (Scenario, Scenario()), (FOCDrive, FOCDrive(NonlinearTwoMass(KIEL))),
           (InductionMachineParams.kiel_5p5kw(), InductionMachineParams.kiel_5p5kw()),
-          (PITuning, PITuning()), (PIFilters, PIFilters())]
+          (PITuning, PITuning()), (PIFilters, PIFilters()),
+          # [tune]: the tuner's dataclasses (Field objects of design/tune_params.py)
+          (UncertaintySet, UncertaintySet()), (TuneSpec, TuneSpec()),
+          (SearchSpace, SearchSpace()), (TuneProblem, TuneProblem(cfg.load().data)),
+          (TuneEffort, TuneEffort())]
 # keys of the derived sections that no dataclass owns (choices, mismatch, rated data, fs)
 # (control.w_max_rad_s is Scenario's: the simulated controller's plausibility bound)
 CONFIG_ONLY = {"plant.speed_rated_rad_s", "plant.torque_rated_Nm", "control.fs",
                "gpc.scaling", "sim.controller", "sim.drive", "sim.J_load_ratio"}
-DERIVED_SECTIONS = ("plant", "control", "gpc", "sim", "drive", "machine", "pi")
+DERIVED_SECTIONS = ("plant", "control", "gpc", "sim", "drive", "machine", "pi", "tune")
 
 
 def _declared():
@@ -93,6 +100,20 @@ def test_schema_defaults_build_the_default_objects():
     assert c.foc_drive() == FOCDrive(NonlinearTwoMass(KIEL))
     pu = c.with_overrides({"gpc.scaling": "pu"}).gpc_settings().scaling
     assert pu == Scaling.per_unit(151.8, 8.0)
+    # [tune]: what `gpcdrive tune` gets is what the default-constructed tuner objects hold
+    # (J_load range: analysis.ratio_min/max, whose defaults are UncertaintySet's)
+    p, d = TuneProblem.from_config(c), TuneProblem(c.data)
+    assert (p.uncertainty, p.spec, p.space) == (UncertaintySet(), TuneSpec(), SearchSpace())
+    assert (p.n_freq, p.step_rad_s, p.hold_s, p.objective) == \
+        (d.n_freq, d.step_rad_s, d.hold_s, d.objective)
+    assert SearchSpace().delta_ramp_max == c["tune"]["delta_ramp_max"] == 2.0  # was 0 vs 2
+    effort = {name: c["tune"][key.split(".")[1]] for name, (key, _) in
+              fields_of(TuneEffort).items()}
+    assert TuneEffort(**effort) == TuneEffort()
+
+
+def test_tune_objective_choices_are_the_tuners_objectives():
+    assert set(_schema("tune.objective").choices) == set(OBJECTIVES)
 
 
 def _bad_values(spec):
@@ -135,13 +156,20 @@ def test_bad_value_same_message_via_config_and_constructor(obj, name, spec, defa
     ({"gpc.T": [1.0, -1.5]}, lambda: GPCSettings(T=(1.0, -1.5)), "gpc.T"),
     ({"gpc.T": [2.0, -0.5]}, lambda: GPCSettings(T=(2.0, -0.5)), "gpc.T"),
     ({"pi.tuning": "explicit", "pi.ki": 3.0}, lambda: PITuning("explicit", ki=3.0), "pi.kp"),
+    ({"tune.Np_min": 100, "tune.Np_max": 50}, lambda: SearchSpace(Np_min=100, Np_max=50),
+     "tune.Np_max"),
+    ({"tune.prefilter_hz_min": 5.0, "tune.prefilter_hz_max": 1.0},
+     lambda: SearchSpace(prefilter_hz_min=5.0, prefilter_hz_max=1.0), "tune.prefilter_hz_max"),
 ])
 def test_cross_field_rules_same_message(override, build, key):
     c = BASE.with_overrides(override)  # each key alone is valid
     with pytest.raises(ParameterError) as via_object:
         build()
+    section = next(iter(override)).split(".")[0]
+    builder = {"pi": c.pi_tuning, "gpc": c.gpc_settings,
+               "tune": lambda: TuneProblem.from_config(c)}[section]
     with pytest.raises(ParameterError) as via_config:  # the builder of the section
-        c.pi_tuning() if next(iter(override)).startswith("pi.") else c.gpc_settings()
+        builder()
     assert str(via_config.value) == str(via_object.value)
     assert str(via_object.value).startswith(f"{key} = ")
 

@@ -40,7 +40,8 @@ def conf():
 @pytest.fixture(scope="module")
 def tiny(conf):
     return TuneProblem(conf.data, UncertaintySet(ratio_points=3), SPEC,
-                       SearchSpace(Np_min=20, Np_max=120, Nu_max=4), n_freq=128)
+                       SearchSpace.paper_structure(Np_min=20, Np_max=120, Nu_max=4),
+                       n_freq=128)
 
 
 @pytest.fixture(scope="module")
@@ -103,7 +104,7 @@ def test_pareto_front_brute_force(conf):
                         TuneSpec(max_pole_magnitude=1.0, zeta_min=0.0, S_un_peak_db_max=None,
                                  S_yn_peak_db_max=None, overshoot_pct_max=None,
                                  settling_time_s_max=0.3),
-                        SearchSpace(Np_min=20, Np_max=120), n_freq=64)
+                        SearchSpace.paper_structure(Np_min=20, Np_max=120), n_freq=64)
     rec = search(loose, n_samples=64, refine_budget=0, workers=1)
     res = rec["results"]
     feas = [r for r in res if r["feasible"]]
@@ -220,7 +221,7 @@ def test_pluggable_executor_gives_same_search(tiny):
 def test_delta_ramp_weights(conf, tiny):
     # candidate with a ramp: the design's K equals the one of the explicit weight sequence
     # δ(j) = 0.4 (k/N)^1.5, k = 1..N over N1..N2 = 1..40 (d = 1: N1 = 1)
-    space = SearchSpace(Np_min=20, Np_max=120, delta_ramp_max=2.0)
+    space = SearchSpace.paper_structure(Np_min=20, Np_max=120, delta_ramp_max=2.0)
     pr = TuneProblem(conf.data, tiny.uncertainty, tiny.spec, space, n_freq=64)
     cand = {"Np": 40, "Nu": 2, "lam": 0.5, "tau": 0.9, "T_order": 2, "delta_ramp": 1.5}
     k = np.arange(1, 41)

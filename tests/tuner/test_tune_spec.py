@@ -39,7 +39,8 @@ def conf():
 
 def problem(conf, **spec):
     return TuneProblem(conf.data, UncertaintySet(ratio_points=3, backlash_deg=2.52),
-                       TuneSpec(**{**NO_BOUNDS, **spec}), SearchSpace(), n_freq=256,
+                       TuneSpec(**{**NO_BOUNDS, **spec}), SearchSpace.paper_structure(),
+                       n_freq=256,
                        hold_s=0.3)
 
 
@@ -163,7 +164,8 @@ def test_slow_design_fails_in_simulation_only(conf):
     # not within 2 % after 0.3 s: the analysis passes, the runs reject it as never settled
     # (the simulation's verdict counts a slow, converging loop as stable).
     pr = TuneProblem(conf.data, UncertaintySet(0.8, 1.5, 3, backlash_deg=0.0),
-                     TuneSpec(**{**NO_BOUNDS, "settling_time_s_max": 0.25}), SearchSpace(),
+                     TuneSpec(**{**NO_BOUNDS, "settling_time_s_max": 0.25}),
+                     SearchSpace.paper_structure(),
                      n_freq=128)
     r = evaluate(PAPER_OPERATING_POINT, pr)
     assert r["max_pole_magnitude_over_set"] < 1.0

@@ -31,11 +31,13 @@ from gpcdrive.analysis.robustness import resonant_pole_damping
 from gpcdrive.analysis.sensitivity import sensitivities
 from gpcdrive.config import Config
 from gpcdrive.control.pi import first_order_lowpass, pi_rst
+from gpcdrive.design import tune_params as tp
 from gpcdrive.design.gpc import GPCDesign, design_gpc
 from gpcdrive.design.rst import RST
-from gpcdrive.errors import GpcdriveError, ParameterError, UnstableDesignWarning
+from gpcdrive.errors import GpcdriveError, UnstableDesignWarning
 from gpcdrive.plant.discrete import DiscreteModel, discretize
 from gpcdrive.plant.two_mass import TwoMassParams
+from gpcdrive.schema import check_fields, fields_of, shared
 from gpcdrive.tuner.spec import PlantCase, SearchSpace, TuneSpec, UncertaintySet
 
 T_STEP_S = 0.01
@@ -70,42 +72,28 @@ class TuneProblem:
     uncertainty: UncertaintySet = field(default_factory=UncertaintySet)
     spec: TuneSpec = field(default_factory=TuneSpec)
     space: SearchSpace = field(default_factory=SearchSpace)
-    n_freq: int = 512
+    n_freq: int = shared(tp.FREQ_POINTS)
     simulate: bool = True
-    step_rad_s: float = 10.0
-    hold_s: float = 0.3
-    objective: str = "settling_time_s"
+    step_rad_s: float = shared(tp.STEP_RAD_S)
+    hold_s: float = shared(tp.HOLD_S)
+    objective: str = shared(tp.OBJECTIVE)  # its choices: the names of OBJECTIVES
 
     def __post_init__(self) -> None:
-        if self.objective not in OBJECTIVES:
-            raise ParameterError("tune.objective", self.objective,
-                                 "one of " + ", ".join(OBJECTIVES))
+        check_fields(self)  # the [tune] declarations (design/tune_params.py)
 
     @classmethod
     def from_config(cls, c: Config, simulate: bool = True) -> TuneProblem:
         """The problem of a configuration's ``[tune]`` section (J_load range from
         ``analysis.ratio_min`` .. ``analysis.ratio_max``)."""
         t, a = c["tune"], c["analysis"]
-        unc = UncertaintySet(
-            ratio_min=a["ratio_min"], ratio_max=a["ratio_max"], ratio_points=t["ratio_points"],
-            c_T_scales=tuple(_floats(t["c_T_scales"])), d_T_scales=tuple(_floats(t["d_T_scales"])),
-            extra_dead_times=t["extra_dead_times"], backlash_deg=t["backlash_deg"])
-        spec = TuneSpec(
-            max_pole_magnitude=t["max_pole_magnitude"], zeta_min=t["zeta_min"],
-            S_un_peak_db_max=t["S_un_peak_db_max"], S_yn_peak_db_max=t["S_yn_peak_db_max"],
-            zeta_min_all_modes=t["zeta_min_all_modes"],
-            overshoot_pct_max=t["overshoot_pct_max"], settling_time_s_max=t["settling_time_s_max"],
-            peak_shaft_torque_Nm_max=t["peak_shaft_torque_Nm_max"],
-            peak_current_A_max=t["peak_current_A_max"])
-        space = SearchSpace(
-            Np_min=t["Np_min"], Np_max=t["Np_max"], Nu_max=t["Nu_max"], lam_min=t["lam_min"],
-            lam_max=t["lam_max"], delta=t["delta"], tau_min=t["tau_min"], tau_max=t["tau_max"],
-            T_order_max=t["T_order_max"], delta_ramp_max=t["delta_ramp_max"],
-            lam_ramp_max=t["lam_ramp_max"], T2_r_max=t["T2_r_max"],
-            N1_extra_max=t["N1_extra_max"], prefilter_hz_min=t["prefilter_hz_min"],
-            prefilter_hz_max=t["prefilter_hz_max"])
-        return cls(c.data, unc, spec, space, n_freq=t["freq_points"], simulate=simulate,
-                   step_rad_s=t["step_rad_s"], hold_s=t["hold_s"], objective=t["objective"])
+
+        def keys(owner: Any) -> dict[str, Any]:  # the [tune] values of owner's fields
+            return {name: t[key.split(".")[1]] for name, (key, _) in fields_of(owner).items()}
+
+        unc = UncertaintySet(ratio_min=a["ratio_min"], ratio_max=a["ratio_max"],
+                             **keys(UncertaintySet))
+        return cls(c.data, unc, TuneSpec(**keys(TuneSpec)), SearchSpace(**keys(SearchSpace)),
+                   simulate=simulate, **keys(cls))
 
     def with_ratio_points(self, n: int) -> TuneProblem:
         """The same problem on a J_load ratio grid of ``n`` points."""
@@ -360,10 +348,6 @@ def simulate_design(des: GPCDesign | None, problem: TuneProblem,
     if keep_results:
         out["results"] = results
     return out
-
-
-def _floats(v: Any) -> list[float]:
-    return [float(x) for x in (v if isinstance(v, list) else [v])]
 
 
 def _num(x: Any) -> float:

@@ -19,11 +19,12 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from gpcdrive.design import tune_params as tp
 from gpcdrive.design.gpc import GPCSettings
 from gpcdrive.errors import ParameterError
-from gpcdrive.plant.discrete import check_dead_time
 from gpcdrive.plant.two_mass import TwoMassParams
-from gpcdrive.validate import check_nonnegative, check_positive
+from gpcdrive.schema import check_fields, shared
+from gpcdrive.validate import check_positive
 
 # ---- the uncertainty set -----------------------------------------------------------------
 
@@ -53,12 +54,6 @@ class PlantCase:
     ratio: float = 1.0
 
 
-def _scales(name: str, values: tuple[float, ...]) -> tuple[float, ...]:
-    if len(values) == 0:
-        raise ParameterError(name, list(values), "a non-empty list of numbers > 0")
-    return tuple(check_positive(name, v) for v in values)
-
-
 @dataclass(frozen=True)
 class UncertaintySet:
     """Plants around a nominal one (ratios and scales are dimensionless multipliers).
@@ -79,28 +74,24 @@ class UncertaintySet:
 
     ratio_min: float = 0.5
     ratio_max: float = 1.5
-    ratio_points: int = 5
-    c_T_scales: tuple[float, ...] = (1.0,)
-    d_T_scales: tuple[float, ...] = (1.0,)
-    extra_dead_times: int = 0
-    backlash_deg: float = 2.52
+    ratio_points: int = shared(tp.RATIO_POINTS)
+    c_T_scales: tuple[float, ...] = shared(tp.C_T_SCALES)
+    d_T_scales: tuple[float, ...] = shared(tp.D_T_SCALES)
+    extra_dead_times: int = shared(tp.EXTRA_DEAD_TIMES)
+    backlash_deg: float = shared(tp.BACKLASH_DEG)
 
     def __post_init__(self) -> None:
+        # ratio_min/max are analysis.ratio_min/max (config-only keys), checked here
         lo = check_positive("tune.ratio_min", self.ratio_min)
         hi = check_positive("tune.ratio_max", self.ratio_max)
         if not hi > lo:
             raise ParameterError("ratio_max", self.ratio_max, f"a number > ratio_min = {lo}")
-        if isinstance(self.ratio_points, bool) or not isinstance(self.ratio_points, int) \
-                or not 2 <= self.ratio_points <= 10_000:
-            raise ParameterError("ratio_points", self.ratio_points, "an integer in [2, 10000]")
         object.__setattr__(self, "ratio_min", lo)
         object.__setattr__(self, "ratio_max", hi)
-        object.__setattr__(self, "c_T_scales", _scales("tune.c_T_scales", tuple(self.c_T_scales)))
-        object.__setattr__(self, "d_T_scales", _scales("tune.d_T_scales", tuple(self.d_T_scales)))
-        object.__setattr__(self, "extra_dead_times",
-                           check_dead_time(self.extra_dead_times, "tune.extra_dead_times"))
-        object.__setattr__(self, "backlash_deg",
-                           check_nonnegative("tune.backlash_deg", self.backlash_deg))
+        check_fields(self)  # the [tune] declarations (design/tune_params.py)
+        for name in ("c_T_scales", "d_T_scales"):  # "floats" keeps a lone number as is
+            if not isinstance(getattr(self, name), tuple):
+                object.__setattr__(self, name, (getattr(self, name),))
 
     @property
     def ratios(self) -> np.ndarray:
@@ -162,10 +153,6 @@ REASONS: tuple[str, ...] = (
 """Rejection reasons in the order they are checked (analysis first, then simulation)."""
 
 
-def _bound(name: str, v: float | None) -> float | None:
-    return None if v is None else check_positive(name, v)
-
-
 @dataclass(frozen=True)
 class TuneSpec:
     """Bounds every plant of the uncertainty set must meet; ``None`` disables a bound.
@@ -205,39 +192,24 @@ class TuneSpec:
         refinement (:mod:`gpcdrive.tuner.duel`).
     """
 
-    max_pole_magnitude: float = 0.999
-    zeta_min: float = 0.1
-    zeta_min_all_modes: float = 0.1
-    S_un_peak_db_max: float | None = 50.0
-    S_yn_peak_db_max: float | None = 12.5
-    overshoot_pct_max: float | None = 10.0
-    settling_time_s_max: float | None = 0.25
-    peak_shaft_torque_Nm_max: float | None = None
-    peak_current_A_max: float | None = None
-    CS_peak_db_max: float | None = None
+    max_pole_magnitude: float = shared(tp.MAX_POLE_MAGNITUDE)
+    zeta_min: float = shared(tp.ZETA_MIN)
+    zeta_min_all_modes: float = shared(tp.ZETA_MIN_ALL_MODES)
+    S_un_peak_db_max: float | None = shared(tp.S_UN_PEAK_DB_MAX)
+    S_yn_peak_db_max: float | None = shared(tp.S_YN_PEAK_DB_MAX)
+    overshoot_pct_max: float | None = shared(tp.OVERSHOOT_PCT_MAX)
+    settling_time_s_max: float | None = shared(tp.SETTLING_TIME_S_MAX)
+    peak_shaft_torque_Nm_max: float | None = shared(tp.PEAK_SHAFT_TORQUE_NM_MAX)
+    peak_current_A_max: float | None = shared(tp.PEAK_CURRENT_A_MAX)
+    CS_peak_db_max: float | None = None  # not [tune] keys: set by the duel (tuner/duel.py)
     S_peak_db_max: float | None = None
 
     def __post_init__(self) -> None:
-        m = check_positive("tune.max_pole_magnitude", self.max_pole_magnitude)
-        if m > 1.0:
-            raise ParameterError("tune.max_pole_magnitude", m, "a number in (0, 1]")
-        object.__setattr__(self, "max_pole_magnitude", m)
-        z = check_nonnegative("tune.zeta_min", self.zeta_min)
-        if z >= 1.0:
-            raise ParameterError("tune.zeta_min", z, "a number in [0, 1)")
-        object.__setattr__(self, "zeta_min", z)
-        za = check_nonnegative("tune.zeta_min_all_modes", self.zeta_min_all_modes)
-        if za >= 1.0:
-            raise ParameterError("tune.zeta_min_all_modes", za, "a number in [0, 1)")
-        object.__setattr__(self, "zeta_min_all_modes", za)
-        for name in ("S_un_peak_db_max", "S_yn_peak_db_max", "CS_peak_db_max",
-                     "S_peak_db_max"):
+        check_fields(self)  # the [tune] declarations (design/tune_params.py)
+        for name in ("CS_peak_db_max", "S_peak_db_max"):
             v = getattr(self, name)
             if v is not None and not math.isfinite(float(v)):
                 raise ParameterError(f"tune.{name}", v, "a finite number (dB)")
-        for name in ("overshoot_pct_max", "settling_time_s_max", "peak_shaft_torque_Nm_max",
-                     "peak_current_A_max"):
-            object.__setattr__(self, name, _bound(f"tune.{name}", getattr(self, name)))
 
     def replace(self, **changes: object) -> TuneSpec:
         """A copy with some fields changed (validated again)."""
@@ -346,10 +318,14 @@ class SearchSpace:
     their integers. δ stays fixed: with constant weights the gain vector K depends on λ/δ only
     (``K = δ g / (δ Σg² + λ)`` for N_u = 1), so searching λ at fixed δ covers every ratio.
 
-    The structures the paper leaves open are searched when their range is > 0 (default: off,
-    the paper's structure): weight sequences δ(j) (``delta_ramp_max``) and λ(j)
-    (``lam_ramp_max``), a free second root pair of T (``T2_r_max``), N1 > d
-    (``N1_extra_max``) and a first-order reference prefilter (``prefilter_hz_max``).
+    The structures the paper leaves open are searched when their range is > 0: weight
+    sequences δ(j) (``delta_ramp_max``) and λ(j) (``lam_ramp_max``), a free second root pair
+    of T (``T2_r_max``), N1 > d (``N1_extra_max``) — on by default, as in ``[tune]`` — and a
+    first-order reference prefilter (``prefilter_hz_max``, default off).
+    :meth:`paper_structure` switches them all off (the paper's structure, 5 coordinates).
+
+    The defaults, units and ranges are the ``[tune]`` declarations
+    (:mod:`gpcdrive.design.tune_params`); only the cross-field rules are checked here.
 
     Parameters
     ----------
@@ -381,44 +357,29 @@ class SearchSpace:
         Parameters held at a value (names of :data:`PARAMETERS`).
     """
 
-    Np_min: int = 10
-    Np_max: int = 600
-    Nu_max: int = 8
-    lam_min: float = 1e-3
-    lam_max: float = 1e3
-    delta: float = 0.4
-    tau_min: float = 0.5
-    tau_max: float = 0.99
-    T_order_max: int = 3
-    delta_ramp_max: float = 0.0
-    T2_r_max: float = 0.0
-    N1_extra_max: int = 0
-    lam_ramp_max: float = 0.0
-    prefilter_hz_min: float = 2.0
-    prefilter_hz_max: float = 0.0
+    Np_min: int = shared(tp.NP_MIN)
+    Np_max: int = shared(tp.NP_MAX)
+    Nu_max: int = shared(tp.NU_MAX)
+    lam_min: float = shared(tp.LAM_MIN)
+    lam_max: float = shared(tp.LAM_MAX)
+    delta: float = shared(tp.DELTA)
+    tau_min: float = shared(tp.TAU_MIN)
+    tau_max: float = shared(tp.TAU_MAX)
+    T_order_max: int = shared(tp.T_ORDER_MAX)
+    delta_ramp_max: float = shared(tp.DELTA_RAMP_MAX)
+    T2_r_max: float = shared(tp.T2_R_MAX)
+    N1_extra_max: int = shared(tp.N1_EXTRA_MAX)
+    lam_ramp_max: float = shared(tp.LAM_RAMP_MAX)
+    prefilter_hz_min: float = shared(tp.PREFILTER_HZ_MIN)
+    prefilter_hz_max: float = shared(tp.PREFILTER_HZ_MAX)
     fixed: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        check_fields(self)  # the [tune] declarations (design/tune_params.py)
         for lo, hi in (("Np_min", "Np_max"), ("lam_min", "lam_max"), ("tau_min", "tau_max")):
             a, b = getattr(self, lo), getattr(self, hi)
-            check_positive(f"tune.{lo}", a)
             if not b >= a:
                 raise ParameterError(f"tune.{hi}", b, f"a number >= tune.{lo} = {a}")
-        if self.tau_max >= 1.0:
-            raise ParameterError("tune.tau_max", self.tau_max, "a number < 1")
-        if int(self.Nu_max) < 1:
-            raise ParameterError("tune.Nu_max", self.Nu_max, "an integer >= 1")
-        if int(self.T_order_max) < 0:
-            raise ParameterError("tune.T_order_max", self.T_order_max, "an integer >= 0")
-        check_positive("tune.delta", self.delta)
-        check_nonnegative("tune.delta_ramp_max", self.delta_ramp_max)
-        check_nonnegative("tune.lam_ramp_max", self.lam_ramp_max)
-        if not 0.0 <= self.T2_r_max < 1.0:
-            raise ParameterError("tune.T2_r_max", self.T2_r_max, "a number in [0, 1)")
-        if int(self.N1_extra_max) < 0:
-            raise ParameterError("tune.N1_extra_max", self.N1_extra_max, "an integer >= 0")
-        check_positive("tune.prefilter_hz_min", self.prefilter_hz_min)
-        check_nonnegative("tune.prefilter_hz_max", self.prefilter_hz_max)
         if self.prefilter_hz_max > 0.0 and self.prefilter_hz_max < self.prefilter_hz_min:
             raise ParameterError("tune.prefilter_hz_max", self.prefilter_hz_max,
                                  f"0 (off) or a number >= tune.prefilter_hz_min = "
@@ -426,6 +387,20 @@ class SearchSpace:
         unknown = set(self.fixed) - set(PARAMETERS)
         if unknown:
             raise ParameterError("fixed", sorted(unknown), f"names among {PARAMETERS}")
+
+    @classmethod
+    def paper_structure(cls, **changes: object) -> SearchSpace:
+        """The paper's structure: constant weights, T = (1 - τ z^-1)^n, N1 = max(d, 1), no
+        prefilter (only N_p, N_u, λ, τ, n searched); ``changes`` set other fields.
+
+        Examples
+        --------
+        >>> SearchSpace.paper_structure().dim, SearchSpace().dim
+        (5, 10)
+        """
+        off: dict[str, object] = {"delta_ramp_max": 0.0, "T2_r_max": 0.0, "N1_extra_max": 0,
+                                  "lam_ramp_max": 0.0, "prefilter_hz_max": 0.0}
+        return cls(**{**off, **changes})  # type: ignore[arg-type]
 
     @property
     def ramps(self) -> bool:

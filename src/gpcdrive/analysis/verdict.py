@@ -63,7 +63,7 @@ def decay_time_s(max_pole_magnitude: float | None, Ts: float, tol_pct: float) ->
     Examples
     --------
     >>> round(decay_time_s(0.99902, 1 / 3000, 10.0), 3)  # the paper's design: e-fold 0.34 s
-    0.782
+    0.783
     >>> decay_time_s(1.000056, 1 / 3000, 10.0)
     0.0
     """

@@ -106,12 +106,14 @@ def _alive(pid: int) -> bool:
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_sigkilled_sweep_parent_takes_its_workers_with_it(tmp_path):
-    # a sweep long enough to be mid-run when killed: 2 workers, 40 runs of 2 s
+    # a sweep long enough to be mid-run when killed (it is killed, so its length costs no
+    # test time): 2 workers, 200 runs of 20 s (a 2 s run takes ~1 ms of kernel time: a short
+    # sweep can finish before its workers are seen)
     cmd = [sys.executable, "-c", "from gpcdrive.cli.main import main; main()", "sweep",
            "--workers", "2", "--quiet",
-           "--set", "sim.t_end=2.0", "--set", "sim.steps=[[0.02, 50.0], [1.02, 40.0]]",
+           "--set", "sim.t_end=20.0", "--set", "sim.steps=[[0.02, 50.0], [10.02, 40.0]]",
            "--grid",
-           "sim.J_load_ratio=" + ",".join(f"{0.8 + 0.01 * k:.2f}" for k in range(40))]
+           "sim.J_load_ratio=" + ",".join(f"{0.8 + 0.002 * k:.3f}" for k in range(200))]
     err = open(tmp_path / "stderr.txt", "wb")
     p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
     try:
@@ -119,7 +121,7 @@ def test_sigkilled_sweep_parent_takes_its_workers_with_it(tmp_path):
         kids: list[int] = []
         while time.monotonic() < deadline and len(kids) < 2 and p.poll() is None:
             kids = _children(p.pid)
-            time.sleep(0.1)
+            time.sleep(0.02)
         assert len(kids) >= 2, ("the sweep did not start its workers: "
                                 + (tmp_path / "stderr.txt").read_text())
         os.kill(p.pid, signal.SIGKILL)

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 from gpcdrive.control.pi_settings import PIFilters, PITuning, loop_delay_s
 from gpcdrive.cost import check_simulation
 from gpcdrive.design.gpc import GPCDesign, GPCSettings, Scaling, design_gpc
-from gpcdrive.design.tune_params import TUNE_FIELDS
+from gpcdrive.design.tune_params import TUNE_FIELDS, TuneEffort
 from gpcdrive.errors import ConfigError, ParameterError
 from gpcdrive.fileio import read_input_text
 from gpcdrive.plant.discrete import DiscreteModel, discretize
@@ -570,6 +570,10 @@ class Config:
     def pi_filters(self) -> PIFilters:
         """:class:`~gpcdrive.control.pi_settings.PIFilters` of ``[pi]``."""
         return PIFilters(**{k: self["pi"][k] for k in fields_of(PIFilters)})
+
+    def tune_effort(self) -> TuneEffort:
+        """:class:`~gpcdrive.design.tune_params.TuneEffort` of ``[tune]`` (the effort keys)."""
+        return TuneEffort(**{k: self["tune"][k] for k in fields_of(TuneEffort)})
 
     def pi_controller(self) -> PIController:  # lazy: numba
         """The PI baseline of ``[pi]`` (gains of :meth:`pi_gains`, filters, ±control.i_max).

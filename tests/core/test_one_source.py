@@ -27,7 +27,7 @@ from gpcdrive.plant.discrete import discretize
 from gpcdrive.plant.machine import InductionMachineParams
 from gpcdrive.plant.nonlinear import NonlinearTwoMass
 from gpcdrive.plant.two_mass import TwoMassParams
-from gpcdrive.schema import SPEC, fields_of, to_config_value
+from gpcdrive.schema import SPEC, to_config_value
 from gpcdrive.sim.drive import FOCDrive
 from gpcdrive.sim.scenario import Scenario
 from gpcdrive.tuner.evaluate import OBJECTIVES, TuneProblem
@@ -107,9 +107,7 @@ def test_schema_defaults_build_the_default_objects():
     assert (p.n_freq, p.step_rad_s, p.hold_s, p.objective) == \
         (d.n_freq, d.step_rad_s, d.hold_s, d.objective)
     assert SearchSpace().delta_ramp_max == c["tune"]["delta_ramp_max"] == 2.0  # was 0 vs 2
-    effort = {name: c["tune"][key.split(".")[1]] for name, (key, _) in
-              fields_of(TuneEffort).items()}
-    assert TuneEffort(**effort) == TuneEffort()
+    assert c.tune_effort() == TuneEffort()
 
 
 def test_tune_objective_choices_are_the_tuners_objectives():

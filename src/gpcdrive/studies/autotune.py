@@ -46,13 +46,13 @@ def tune_study(c: Config, problem: TuneProblem, workers: int | None = None,
     dict
         The ``tune --json`` object (see :func:`gpcdrive.tuner.duel.tune`).
     """
-    t = c["tune"]
-    return run_tune(problem, n_samples=t["samples"], refine_budget=t["refine_budget"],
-                    n_starts=t["refine_starts"], seed=t["seed"], workers=workers,
+    e = c.tune_effort()
+    return run_tune(problem, n_samples=e.samples, refine_budget=e.refine_budget,
+                    n_starts=e.refine_starts, seed=e.seed, workers=workers,
                     executor=executor, progress=progress,
                     verify_points=c["analysis"]["ratio_points"],
-                    max_pareto=t["max_pareto"], pi_samples=t["pi_samples"],
-                    pi_refine_budget=t["pi_refine_budget"], duel_budget=t["duel_budget"],
+                    max_pareto=e.max_pareto, pi_samples=e.pi_samples,
+                    pi_refine_budget=e.pi_refine_budget, duel_budget=e.duel_budget,
                     log=log)
 
 

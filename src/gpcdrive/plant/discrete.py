@@ -194,7 +194,7 @@ def _shaft_roots_checked(plant: TwoMassParams, Ts: float) -> np.ndarray:
                              f"{plant.k_T:g}, {_fs_text(Ts)}, J_drive + J_load = "
                              f"{plant.J_total:g}",
                              float(f"{gain:.3g}"), f"[{lo:g}, {hi:g}] rad/s per A")
-    return s  # type: ignore[return-value]  (an array whenever the checks passed)
+    return np.asarray(s)  # an array whenever the checks passed (the same object)
 
 
 def discretize(plant: TwoMassParams, Ts: float, d: int = 1) -> DiscreteModel:

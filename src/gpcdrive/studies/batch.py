@@ -142,7 +142,7 @@ def chunk_design(base_data: Mapping[str, Any], keys: Iterable[str]) -> GPCDesign
     instead of once per scenario; the same object :func:`cached_design` returns for each."""
     if changes_design(keys) or base_data["sim"]["controller"] != "gpc":
         return None
-    return cached_design(Config(base_data))
+    return cached_design(Config(dict(base_data)))
 
 
 def scenario_metrics(base_data: Mapping[str, Any], overrides: Mapping[str, Any],

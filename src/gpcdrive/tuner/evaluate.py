@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -415,12 +416,38 @@ def evaluate(cand: dict[str, float | int], problem: TuneProblem) -> dict[str, An
         out["error"] = str(e)
         out["violation"] = 1e6
         return out
-    fig = analyse_design(des, problem)
-    out.update({k: v for k, v in fig.items()})
+    return judge(out, analyse_design(des, problem), problem,
+                 lambda: simulate_design(des, problem,
+                                         prefilter_hz=float(cand.get("prefilter_hz", 0.0))))
+
+
+def judge(out: dict[str, Any], fig: dict[str, Any], problem: TuneProblem,
+          run_simulations: Callable[[], dict[str, Any]]) -> dict[str, Any]:
+    """Complete the record ``out`` of a designed candidate (GPC or PI) the same way: its
+    analysis figures ``fig``, then, if they meet the spec and the problem simulates, the
+    figures of ``run_simulations()``; the reasons, violation, feasibility and objective.
+
+    Parameters
+    ----------
+    out : dict
+        The candidate's record so far (updated in place and returned).
+    fig : dict
+        Its worst-case analysis figures (:func:`analyse_design`).
+    problem : TuneProblem
+        The spec, objective and whether to simulate.
+    run_simulations : callable
+        Runs the candidate's simulations; returns their worst-case figures.
+
+    Returns
+    -------
+    dict
+        ``out``, with the keys of :func:`evaluate`.
+    """
+    out.update(fig)
     out["stage"] = "analysis"
     reasons = problem.spec.analysis_violations(fig)
     if not reasons and problem.simulate:
-        sim = simulate_design(des, problem, prefilter_hz=float(cand.get("prefilter_hz", 0.0)))
+        sim = run_simulations()
         out.update(sim)
         out["stage"] = "simulation"
         reasons = problem.spec.simulation_violations(sim)

@@ -28,13 +28,7 @@ import numpy as np
 from gpcdrive.control.pi import PIFilters, loop_delay_s, pi_feedback_rst, tune_pi
 from gpcdrive.design.rst import RST
 from gpcdrive.errors import GpcdriveError, ParameterError
-from gpcdrive.tuner.evaluate import (
-    TuneProblem,
-    analyse_design,
-    objective,
-    simulate_design,
-    violation,
-)
+from gpcdrive.tuner.evaluate import TuneProblem, analyse_design, judge, simulate_design
 from gpcdrive.validate import check_positive
 
 PI_PARAMETERS: tuple[str, ...] = ("bandwidth_hz", "ki_ratio", "lowpass_hz", "notch_hz",
@@ -232,21 +226,8 @@ def evaluate_pi(cand: dict[str, float], problem: TuneProblem) -> dict[str, Any]:
     except GpcdriveError as e:  # settings the design rejects; anything else is a bug
         out.update(reasons=["invalid_settings"], error=str(e), violation=1e6)
         return out
-    fig = analyse_design(rst, problem)
-    out.update(fig)
-    out["stage"] = "analysis"
-    reasons = problem.spec.analysis_violations(fig)
-    if not reasons and problem.simulate:
-        sim = simulate_design(None, problem, pi=pi_overrides(cand))
-        out.update(sim)
-        out["stage"] = "simulation"
-        reasons = problem.spec.simulation_violations(sim)
-    out["reasons"] = reasons
-    out["violation"] = violation(out, problem.spec)
-    out["feasible"] = not reasons
-    if out["feasible"]:
-        out["objective"] = objective(out, problem.objective) if problem.simulate else 0.0
-    return out
+    return judge(out, analyse_design(rst, problem), problem,
+                 lambda: simulate_design(None, problem, pi=pi_overrides(cand)))
 
 
 def evaluate_pi_batch(cands: Sequence[dict[str, float]], problem: TuneProblem

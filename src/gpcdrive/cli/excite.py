@@ -13,13 +13,13 @@ import json
 import click
 
 from gpcdrive.cli.common import (
-    atomic_write,
     config_options,
     echo_json,
     handle_errors,
     jsonable,
     load_config,
     output_options,
+    output_set,
     prepare_out_dir,
 )
 from gpcdrive.errors import ConfigError
@@ -93,8 +93,11 @@ def excite(config_path: str | None, preset: str | None, overrides: tuple[str, ..
                 s["predicted"]["i_limit_A"]))
         s["files"] = [str(out / n) for n in [*files, "excite.json"]]
         files["excite.json"] = json.dumps(jsonable(s), indent=1, allow_nan=False)
-        for name, blob in files.items():
-            atomic_write(out / name, blob)
+        members = ["excitation.csv", "spectrum.png", "experiment.csv", "experiment.png",
+                   "excite.json"]
+        with output_set(out, members) as w:  # the whole set replaced, or none of it
+            for name, blob in files.items():
+                w.write(name, blob)
     if as_json:
         echo_json(s)
     elif not quiet:

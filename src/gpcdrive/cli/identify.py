@@ -13,13 +13,13 @@ import click
 import numpy as np
 
 from gpcdrive.cli.common import (
-    atomic_write,
     config_options,
     echo_json,
     handle_errors,
     jsonable,
     load_config,
     output_options,
+    output_set,
     prepare_out_dir,
 )
 from gpcdrive.ident.dataio import read_csv
@@ -85,8 +85,9 @@ def identify(data_path: str, config_path: str | None, preset: str | None,
         }
         s["files"] = [str(out / n) for n in [*files, "identify.json"]]
         files["identify.json"] = json.dumps(jsonable(s), indent=1, allow_nan=False)
-        for name, blob in files.items():
-            atomic_write(out / name, blob)
+        with output_set(out, files) as w:  # the whole set replaced, or none of it
+            for name, blob in files.items():
+                w.write(name, blob)
     if as_json:
         echo_json(s)
     elif not quiet:

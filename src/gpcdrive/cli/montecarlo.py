@@ -22,12 +22,12 @@ from typing import Any
 import click
 
 from gpcdrive.cli.common import (
-    atomic_write,
     config_options,
     echo_json,
     handle_errors,
     load_config,
     output_options,
+    output_set,
     prepare_out_dir,
 )
 from gpcdrive.cli.execopts import check_workers, executor_options, open_executor
@@ -141,10 +141,12 @@ def _write(out: Path, run: Any, summ: MonteCarloSummary, s: dict[str, Any]) -> N
     )
     from gpcdrive.report.png import figure_png  # noqa: PLC0415
 
-    atomic_write_lines(out / "results.csv", _csv_lines(run.rows()))
     a = summ.arrays()
     px, py = s["most_influential"]
-    atomic_write(out / "histograms.png", figure_png(plot_histograms(a)))
-    atomic_write(out / "failure_map.png", figure_png(plot_failure_map(
-        a, px, py, summ.dist, s["influence_target"])))
-    atomic_write(out / "montecarlo.json", json.dumps(s, indent=1, allow_nan=False) + "\n")
+    members = ["results.csv", "histograms.png", "failure_map.png", "montecarlo.json"]
+    with output_set(out, members) as w:  # the summary set replaced as a whole, or not at all
+        atomic_write_lines(w.path("results.csv"), _csv_lines(run.rows()))  # streamed
+        w.write("histograms.png", figure_png(plot_histograms(a)))
+        w.write("failure_map.png", figure_png(plot_failure_map(
+            a, px, py, summ.dist, s["influence_target"])))
+        w.write("montecarlo.json", json.dumps(s, indent=1, allow_nan=False) + "\n")

@@ -144,10 +144,24 @@ class Scenario:
         """The scenario as configuration-shaped data ``{"sim": {...}, "control": {...}}``
         (what a :class:`~gpcdrive.sim.result.SimulationResult` keeps as its provenance)."""
         out: dict[str, dict[str, Any]] = {}
-        for fl in self.__dataclass_fields__.values():
-            sec, key = fl.metadata["gpcdrive.spec"].key.split(".")
-            out.setdefault(sec, {})[key] = to_config_value(getattr(self, fl.name))
+        for name, sec, key in _record_keys():
+            v = getattr(self, name)
+            tv = type(v)  # floats, ints, strs and None as they are (to_config_value's no-op)
+            out.setdefault(sec, {})[key] = (v if tv is float or tv is int or tv is str
+                                            or v is None else to_config_value(v))
         return out
+
+
+_RECORD_KEYS: list[tuple[str, str, str]] = []
+
+
+def _record_keys() -> list[tuple[str, str, str]]:
+    """``(field name, section, key)`` of every Scenario field, in field order (computed once)."""
+    if not _RECORD_KEYS:
+        for fl in Scenario.__dataclass_fields__.values():
+            sec, key = fl.metadata["gpcdrive.spec"].key.split(".")
+            _RECORD_KEYS.append((fl.name, sec, key))
+    return _RECORD_KEYS
 
 
 def step_indices(pairs: Pairs | list[list[float]], Ts: float) -> tuple[np.ndarray, np.ndarray]:

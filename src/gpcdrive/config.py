@@ -75,6 +75,10 @@ RATED_SPEED_RAD_S = 151.8
 """Rated speed of the assumed 5.5 kW 4-pole machine (1450 rpm): ``plant.speed_rated_rad_s``
 and the default per-unit speed base ``gpc.speed_base_rad_s`` (current base: ``i_max``)."""
 
+MECHANICS_CACHE_SIZE = 256
+"""Simulated mechanics (:meth:`Config.mechanics`) remembered per process, by [plant] values."""
+_mechanics_cache: dict[tuple[Any, ...], NonlinearTwoMass] = {}
+
 DECLARED: dict[str, Field] = _declared(
     TwoMassParams.kiel2010(), NonlinearTwoMass, GPCSettings, Scenario, FOCDrive,
     InductionMachineParams.kiel_5p5kw(), PITuning, PIFilters,
@@ -475,10 +479,20 @@ class Config:
         (2.52, 1.5)
         """
         p = self["plant"]
-        return NonlinearTwoMass(
+        # the same frozen object for the same [plant] values and J_load ratio (a batch builds
+        # and validates it once, not once per scenario); repr tells 0.0 from -0.0 and 1 from 1.0
+        key = (tuple((k, repr(v)) for k, v in p.items()), repr(self["sim"]["J_load_ratio"]))
+        hit = _mechanics_cache.get(key)
+        if hit is not None:
+            return hit
+        m = NonlinearTwoMass(
             self.plant(), p["backlash_deg"], p["friction_coulomb_drive_Nm"],
             p["friction_viscous_drive_Nms"], p["friction_coulomb_load_Nm"],
             p["friction_viscous_load_Nms"]).with_load_ratio(self["sim"]["J_load_ratio"])
+        _mechanics_cache[key] = m
+        while len(_mechanics_cache) > MECHANICS_CACHE_SIZE:
+            _mechanics_cache.pop(next(iter(_mechanics_cache)), None)
+        return m
 
     def machine(self) -> InductionMachineParams:
         """:class:`~gpcdrive.plant.machine.InductionMachineParams` of ``[machine]``."""

@@ -118,8 +118,8 @@ def _window_dict(t: np.ndarray, w: np.ndarray, s: np.ndarray, t_step: float, w_p
     m["converging"] = finite and bool(s[mk.W_CONVERGING])
     m["stable"] = m["converging"]
     m["settled"] = False
-    m["settling_text"] = settling_text(None, None if delta == 0.0 else window_s)
     if delta == 0.0 or not finite:
+        m["settling_text"] = settling_text(None, None if delta == 0.0 else window_s)
         return m
     m["overshoot_pct"] = float(max(0.0, float(s[mk.W_EXCESS])) / abs(delta) * 100.0)
     last_out = int(s[mk.W_LAST_OUTSIDE])

@@ -78,6 +78,16 @@ and the default per-unit speed base ``gpc.speed_base_rad_s`` (current base: ``i_
 MECHANICS_CACHE_SIZE = 256
 """Simulated mechanics (:meth:`Config.mechanics`) remembered per process, by [plant] values."""
 _mechanics_cache: dict[tuple[Any, ...], NonlinearTwoMass] = {}
+_SCENARIO_KEYS: list[tuple[str, str, str]] = []
+
+
+def _scenario_keys() -> list[tuple[str, str, str]]:
+    """``(field name, section, key)`` of every :class:`Scenario` field (computed once)."""
+    if not _SCENARIO_KEYS:
+        for name, (key, _) in fields_of(Scenario).items():
+            sec, k = key.split(".")
+            _SCENARIO_KEYS.append((name, sec, k))
+    return _SCENARIO_KEYS
 
 DECLARED: dict[str, Field] = _declared(
     TwoMassParams.kiel2010(), NonlinearTwoMass, GPCSettings, Scenario, FOCDrive,
@@ -542,8 +552,8 @@ class Config:
         >>> sc.t_end, sc.steps, sc.i_max_A
         (0.5, ((0.1, 45.0),), 8.0)
         """
-        values = {name: self[key.split(".")[0]][key.split(".")[1]]
-                  for name, (key, _) in fields_of(Scenario).items()}
+        data = self.data
+        values = {name: data[sec][key] for name, sec, key in _scenario_keys()}
         values["w_max_rad_s"] = self.w_max_rad_s()  # the deployed bound, default resolved
         return Scenario(**values)
 

@@ -305,8 +305,8 @@ def to_config_value(v: Any) -> Any:
     (recursively), numpy scalars Python numbers."""
     if isinstance(v, np.ndarray):
         return to_config_value(v.tolist())
-    if isinstance(v, tuple | list):
-        return [to_config_value(x) for x in v]
+    if isinstance(v, tuple | list):  # plain floats as they are (no call per number)
+        return [x if type(x) is float else to_config_value(x) for x in v]
     if isinstance(v, np.generic):
         return v.item()
     return v

@@ -35,7 +35,7 @@ import signal
 import stat
 import tempfile
 import threading
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from types import FrameType
 
@@ -175,6 +175,36 @@ def output_set(directory: str | Path, members: Iterable[str] = ()) -> Iterator[O
             _commit(writer, [m for m in members if m not in writer.names])
         finally:
             shutil.rmtree(staging, ignore_errors=True)
+
+
+def write_set(directory: str | Path, files: Mapping[str, bytes | str],
+              members: Iterable[str] | None = None) -> list[Path]:
+    """Write ``files`` (name → content) into ``directory`` as one :func:`output_set`.
+
+    Parameters
+    ----------
+    directory : str or Path
+        The output directory (``--out``).
+    files : mapping of str to bytes or str
+        The set's members written this time (str as UTF-8).
+    members : iterable of str, optional
+        Every name the command's set can contain (default: the names of ``files``); the ones
+        not written this time are removed on commit.
+
+    Returns
+    -------
+    list of Path
+        The final paths, in the order of ``files``.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> d = pathlib.Path(tempfile.mkdtemp())
+    >>> [p.name for p in write_set(d, {"a.txt": "x", "b.bin": b"y"})]
+    ['a.txt', 'b.bin']
+    """
+    with output_set(directory, list(files) if members is None else members) as w:
+        return [w.write(name, data) for name, data in files.items()]
 
 
 def recover(directory: str | Path) -> None:

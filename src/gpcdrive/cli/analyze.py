@@ -32,8 +32,8 @@ from gpcdrive.cli.common import (
     handle_errors,
     load_config,
     output_options,
-    output_set,
     prepare_out_dir,
+    write_set,
 )
 from gpcdrive.cli.execopts import (
     check_workers,
@@ -119,8 +119,7 @@ def write_outputs(out: Path, c: Config, d: GPCDesign, sens: SensitivityResult,
             runs = tuning_responses(c, t.param, t.values)
             files[f"tuning_{t.param}_responses.png"] = ap.figure_png(ap.plot_step_responses(
                 {f"{t.param} = {v:g}": r for v, r in runs.items()}))
-    with output_set(out, files) as w:  # the whole set replaced, or none of it
-        return [w.write(name, data_) for name, data_ in files.items()]
+    return write_set(out, files)  # the whole set replaced, or none of it
 
 
 SENS_UNITS = {"S_un": "dB (A per rad/s)", "CS": "dB (A per rad/s)"}

@@ -30,7 +30,7 @@ from gpcdrive.cli.exits import (  # noqa: F401 (EXIT_* re-exported for the comma
     fail_os,
 )
 from gpcdrive.errors import GpcdriveError
-from gpcdrive.fileio import atomic_write, output_set  # noqa: F401 (re-exported)
+from gpcdrive.fileio import atomic_write, output_set, write_set  # noqa: F401 (re-exported)
 from gpcdrive.jsonio import dumps, jsonable  # noqa: F401 (jsonable re-exported)
 
 

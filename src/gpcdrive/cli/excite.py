@@ -19,8 +19,8 @@ from gpcdrive.cli.common import (
     jsonable,
     load_config,
     output_options,
-    output_set,
     prepare_out_dir,
+    write_set,
 )
 from gpcdrive.errors import ConfigError
 from gpcdrive.ident.dataio import columns_csv, read_excitation, to_csv
@@ -95,9 +95,7 @@ def excite(config_path: str | None, preset: str | None, overrides: tuple[str, ..
         files["excite.json"] = json.dumps(jsonable(s), indent=1, allow_nan=False)
         members = ["excitation.csv", "spectrum.png", "experiment.csv", "experiment.png",
                    "excite.json"]
-        with output_set(out, members) as w:  # the whole set replaced, or none of it
-            for name, blob in files.items():
-                w.write(name, blob)
+        write_set(out, files, members)  # the whole set replaced, or none of it
     if as_json:
         echo_json(s)
     elif not quiet:

@@ -19,8 +19,8 @@ from gpcdrive.cli.common import (
     jsonable,
     load_config,
     output_options,
-    output_set,
     prepare_out_dir,
+    write_set,
 )
 from gpcdrive.ident.dataio import read_csv
 from gpcdrive.ident.fit import identify as run_identify
@@ -85,9 +85,7 @@ def identify(data_path: str, config_path: str | None, preset: str | None,
         }
         s["files"] = [str(out / n) for n in [*files, "identify.json"]]
         files["identify.json"] = json.dumps(jsonable(s), indent=1, allow_nan=False)
-        with output_set(out, files) as w:  # the whole set replaced, or none of it
-            for name, blob in files.items():
-                w.write(name, blob)
+        write_set(out, files)  # the whole set replaced, or none of it
     if as_json:
         echo_json(s)
     elif not quiet:

@@ -20,8 +20,8 @@ from gpcdrive.cli.common import (
     handle_errors,
     jsonable,
     load_config,
-    output_set,
     prepare_out_dir,
+    write_set,
 )
 from gpcdrive.report.reproduce import STAGES, Reproduction, reproduce
 
@@ -32,8 +32,7 @@ def write_reproduction(rep: Reproduction, out: Path) -> list[Path]:
     files: dict[str, bytes | str] = dict(rep.pngs)
     files["summary.json"] = json.dumps(jsonable(rep.summary), indent=2, allow_nan=False) + "\n"
     files["report.html"] = rep.html
-    with output_set(out, files) as w:
-        return [w.write(name, data) for name, data in files.items()]
+    return write_set(out, files)
 
 
 @click.command("reproduce",

@@ -15,8 +15,8 @@ from gpcdrive.cli.common import (
     handle_errors,
     load_config,
     output_options,
-    output_set,
     prepare_out_dir,
+    write_set,
 )
 from gpcdrive.sim.result import SimulationResult
 
@@ -72,9 +72,7 @@ def write_outputs(result: SimulationResult, out_dir: str | Path, npz: bool = Fal
                                      "sim.png": figure_png(result.plot())}
     if npz:
         files["sim.npz"] = result.npz_bytes()
-    with output_set(out_dir, OUTPUT_SET) as w:
-        paths = [str(w.write(name, data)) for name, data in files.items()]
-    return paths
+    return [str(p) for p in write_set(out_dir, files, OUTPUT_SET)]
 
 
 @click.command(short_help="Simulate one closed-loop run: metrics, CSV + PNG (or --json).")

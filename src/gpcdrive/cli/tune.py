@@ -26,8 +26,8 @@ from gpcdrive.cli.common import (
     jsonable,
     load_config,
     output_options,
-    output_set,
     prepare_out_dir,
+    write_set,
 )
 from gpcdrive.cli.execopts import scheduler_address
 from gpcdrive.cost import check_tune
@@ -169,6 +169,4 @@ def _write_outputs(out: Any, s: dict[str, Any], problem: TuneProblem, c: Any) ->
         "tune.json": json.dumps(jsonable(s), indent=1, allow_nan=False),
         "tuned.toml": tuned_config(c, problem, cand).to_toml(),
     }
-    with output_set(out, files) as w:  # the whole set replaced, or none of it
-        for name, data in files.items():
-            w.write(name, data)
+    write_set(out, files)  # the whole set replaced, or none of it

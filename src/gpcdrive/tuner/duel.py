@@ -49,15 +49,14 @@ from gpcdrive.tuner.pi_tune import (
 )
 from gpcdrive.tuner.search import (
     FIGURE_KEYS,
-    PARETO_KEYS,
     Evaluator,
     _summary,
-    parameters_of,
+    pareto_fields,
     refine,
     score,
     search,
 )
-from gpcdrive.tuner.spec import PAPER_OPERATING_POINT, PARAMETERS, REASONS, TuneSpec
+from gpcdrive.tuner.spec import PAPER_OPERATING_POINT, PARAMETERS, TuneSpec
 
 DUEL_MARGIN: dict[str, float] = {"settling_time_s": 1.0, "min_damping_over_set": 0.005,
                                  "peak_shaft_torque_Nm": 0.005, "S_un_peak_db": 0.1,
@@ -341,12 +340,7 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
         "best_pi": {k: min(pa.duel_vector(p, (k,))[0] for p in p_pass) * pa.DUEL_SENSE[k]
                     for k in (*pa.DUEL_KEYS, "CS_peak_db", "S_peak_db")} if p_pass else {},
     }
-    counts: dict[str, int] = {}
-    for r in rec["results"]:
-        for k in r["reasons"]:
-            counts[k] = counts.get(k, 0) + 1
     out = summary(chosen, problem)
-    pareto_members = [summary(v, problem) for v in g_checked]
     out.update({
         "found": found,
         "dominates_pi": bool(duel["dominates"]),
@@ -366,14 +360,7 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
             "gpc_verified": [summary(v, problem) for v in gpc_front_v],
             "pi_verified": [summary(v, problem) for v in pi_front_v],
         },
-        "pareto": [p for p in pareto_members if p["verified"]],
-        "pareto_size": len(rec["pareto"]),
-        "pareto_rejected_on_verification": sum(1 for p in pareto_members if not p["verified"]),
-        "pareto_keys": list(PARETO_KEYS),
-        "pareto_search": [{**parameters_of(r), **{k: r[k] for k in PARETO_KEYS}}
-                          for r in rec["pareto"]],
-        "rejected_regions": rec["rejected_regions"],
-        "rejection_counts": {k: counts[k] for k in REASONS if counts.get(k)},
+        **pareto_fields(rec, [summary(v, problem) for v in g_checked]),
         "candidates_evaluated": rec["n_evaluated"] + len(duel_results) + len(std_results),
         "candidates_coarse": rec["n_coarse"],
         "candidates_feasible": sum(1 for r in gpc_results if r["feasible"]),

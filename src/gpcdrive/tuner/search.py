@@ -470,6 +470,36 @@ def _verify_all(items: Sequence[dict[str, Any] | None], problem: TuneProblem, po
     return [f.result() for f in futs]
 
 
+
+def pareto_fields(rec: dict[str, Any], members: list[dict[str, Any]]) -> dict[str, Any]:
+    """The Pareto and rejection fields of a ``tune`` result (GPC-only and duel alike).
+
+    Parameters
+    ----------
+    rec : dict
+        The search record (:func:`search`): ``pareto``, ``results``, ``rejected_regions``.
+    members : list of dict
+        The re-verified Pareto members (:func:`_summary` of each, with ``verified``).
+
+    Returns
+    -------
+    dict
+        ``pareto`` (the verified members), ``pareto_size``,
+        ``pareto_rejected_on_verification``, ``pareto_keys``, ``pareto_search`` (search-grid
+        figures), ``rejected_regions`` and ``rejection_counts`` (per reason, nonzero only).
+    """
+    counts: Counter[str] = Counter(k for r in rec["results"] for k in r["reasons"])
+    return {
+        "pareto": [p for p in members if p["verified"]],
+        "pareto_size": len(rec["pareto"]),
+        "pareto_rejected_on_verification": sum(1 for p in members if not p["verified"]),
+        "pareto_keys": list(PARETO_KEYS),
+        "pareto_search": [{**parameters_of(r), **{k: r[k] for k in PARETO_KEYS}}
+                          for r in rec["pareto"]],
+        "rejected_regions": rec["rejected_regions"],
+        "rejection_counts": {k: counts[k] for k in REASONS if counts[k]},
+    }
+
 def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
          n_starts: int = 3, seed: int = 0, executor: Executor | None = None,
          workers: int | None = None, progress: bool = False, verify_points: int = 11,
@@ -567,21 +597,10 @@ def tune(problem: TuneProblem, n_samples: int = 2048, refine_budget: int = 150,
     finally:
         if own is not None:
             own.shutdown()
-    pareto = [_summary(v, problem) for v in v_members]
-    counts: Counter[str] = Counter()
-    for r in rec["results"]:
-        counts.update(r["reasons"])
     out = _summary(chosen, problem)
     out.update({
         "found": found,
-        "pareto": [p for p in pareto if p["verified"]],
-        "pareto_size": len(rec["pareto"]),
-        "pareto_rejected_on_verification": sum(1 for p in pareto if not p["verified"]),
-        "pareto_keys": list(PARETO_KEYS),
-        "pareto_search": [{**parameters_of(r), **{k: r[k] for k in PARETO_KEYS}}
-                       for r in rec["pareto"]],
-        "rejected_regions": rec["rejected_regions"],
-        "rejection_counts": {k: counts[k] for k in REASONS if counts[k]},
+        **pareto_fields(rec, [_summary(v, problem) for v in v_members]),
         "paper_operating_point": _summary(v_paper, problem),
         "pi_baseline": _summary(v_pi, problem),
         "candidates_evaluated": rec["n_evaluated"],

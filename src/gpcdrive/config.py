@@ -650,6 +650,37 @@ class Config:
         r.config = self.design_config().data
         return r
 
+    def metrics(self, design: GPCDesign | None = None) -> dict[str, Any]:
+        """``self.simulate(design).metrics()``, the same dict, computed without keeping the
+        signals (a batch's row): for the two-mass drive the kernel writes into this thread's
+        scratch array and the metrics read it directly; the FOC drive runs :meth:`simulate`.
+
+        Examples
+        --------
+        >>> c = load(overrides=["sim.t_end=0.2", "sim.steps=[[0.01, 41.0]]"])
+        >>> c.metrics() == c.simulate().metrics()
+        True
+        """
+        if self["sim"]["drive"] == "foc":
+            return self.simulate(design).metrics()
+        from gpcdrive.analysis.metrics import signal_metrics  # noqa: PLC0415  (numba)
+        from gpcdrive.sim import kernels as sk  # noqa: PLC0415
+        from gpcdrive.sim.simulate import (  # noqa: PLC0415
+            scratch_signals,
+            time_axis,
+            two_mass_signals,
+        )
+
+        check_simulation(self)
+        sc = self.scenario()
+        run, out, mag = two_mass_signals(self.mechanics(), self.controller(design), sc,
+                                         out=scratch_signals(sc.n_steps(self.Ts)))
+        s = self["sim"]
+        return signal_metrics(time_axis(run.n_steps, run.Ts), out[sk.SIG_W_REF],
+                              out[sk.SIG_W_DRIVE], out[sk.SIG_W_LOAD], out[sk.SIG_M_SHAFT],
+                              out[sk.SIG_I_SQ_REF], run.Ts, s["steps"], s["w0"], mag,
+                              s["stable_tol_pct"])
+
 
 def _toml_value(v: Any) -> str:
     if isinstance(v, bool):

@@ -110,6 +110,10 @@ def test_pairwise_sum_is_numpys_sum():
     for n in [*range(1, 140), 255, 256, 1000, 8191, 8192, 8193, 20001, 60001]:
         a, b = rng.standard_normal(n) * 1e3, rng.standard_normal(n)
         assert repr(mk.abs_diff_sum(a, b, 0, n)) == repr(float(np.sum(np.abs(a - b)))), n
+        lo = int(rng.integers(0, n))  # a window [lo, hi) inside the arrays, as per step
+        hi = int(rng.integers(lo, n + 1))
+        assert repr(mk.abs_diff_sum(a, b, lo, hi)) == repr(
+            float(np.sum(np.abs(a[lo:hi] - b[lo:hi])))), (n, lo, hi)
 
 
 def _random_case(rng):

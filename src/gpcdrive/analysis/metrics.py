@@ -187,6 +187,15 @@ def _steps(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray,
     mk.steps_stats(t, w_ref, w, M_shaft, i_sq_ref, np.array([a for a, _ in st]),
                    np.array([b for _, b in st]), float(w0), float(stable_tol_pct),
                    DECAY_FACTOR, S)
+    return _step_dicts(t, w_ref, w, M_shaft, i_sq_ref, st, w0, stable_tol_pct, S)
+
+
+def _step_dicts(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray,
+                i_sq_ref: np.ndarray, st: list[tuple[float, float]], w0: float,
+                stable_tol_pct: float, S: np.ndarray) -> list[dict[str, Any]]:
+    """The per-step dicts of the steps ``st`` from their raw figures ``S``
+    (:func:`gpcdrive.analysis.metrics_kernel.steps_stats`)."""
+    mk = _kernels()
     out = []
     w_prev = float(w0)
     for j, (ts, wn) in enumerate(st):
@@ -253,23 +262,73 @@ def run_metrics(result: Any, stable_tol_pct: float = 10.0) -> dict[str, Any]:
     (True, True, True)
     """
     sim = result.config.get("sim", {}) if isinstance(result.config, dict) else {}
-    steps = sim.get("steps", [])
-    w0 = sim.get("w0", float(result.w_ref[0]))
-    t, w_ref, w, M_shaft, i_sq_ref = (_f64(a) for a in (result.t, result.w_ref,
-                                                        result.w_drive, result.M_shaft,
-                                                        result.i_sq_ref))
-    per = _steps(t, w_ref, w, M_shaft, i_sq_ref, steps, w0, stable_tol_pct)
+    return signal_metrics(result.t, result.w_ref, result.w_drive, result.w_load,
+                          result.M_shaft, result.i_sq_ref, float(result.Ts),
+                          sim.get("steps", []), sim.get("w0", float(result.w_ref[0])),
+                          getattr(result, "linear_max_pole_magnitude", None), stable_tol_pct)
+
+
+def signal_metrics(t: Any, w_ref: Any, w_drive: Any, w_load: Any, M_shaft: Any,
+                   i_sq_ref: Any, Ts: float, steps: Any, w0: float,
+                   max_pole_magnitude: float | None,
+                   stable_tol_pct: float = 10.0) -> dict[str, Any]:
+    """:func:`run_metrics` of a run given as its signals (what a batch calls on the raw
+    kernel output, without building a :class:`~gpcdrive.sim.result.SimulationResult`).
+
+    Parameters
+    ----------
+    t : array_like
+        Sampling instants (s).
+    w_ref, w_drive, w_load : array_like
+        Reference, true motor and load speeds (rad/s).
+    M_shaft : array_like
+        Shaft torque (Nm).
+    i_sq_ref : array_like
+        q-current reference (A).
+    Ts : float
+        Sampling time (s).
+    steps : list of [t_s, w_rad_s]
+        Reference steps; ``w0`` (rad/s) is the reference before the first.
+    w0 : float
+        Reference before the first step (rad/s).
+    max_pole_magnitude : float or None
+        The linear half of the verdict (None: not available).
+    stable_tol_pct : float
+        Tolerance of the convergence test (% of the step size).
+
+    Returns
+    -------
+    dict
+        The same dict as :func:`run_metrics`.
+
+    Examples
+    --------
+    >>> import gpcdrive.config as cfg
+    >>> r = cfg.load(overrides=["sim.t_end=1.2", "sim.steps=[[0.01, 41.0]]"]).simulate()
+    >>> m = signal_metrics(r.t, r.w_ref, r.w_drive, r.w_load, r.M_shaft, r.i_sq_ref, r.Ts,
+    ...                    [[0.01, 41.0]], 40.0, r.linear_max_pole_magnitude)
+    >>> m == run_metrics(r)
+    True
+    """
+    t, w_ref, w, w_load, M_shaft, i_sq_ref = (_f64(a) for a in (t, w_ref, w_drive, w_load,
+                                                                M_shaft, i_sq_ref))
     mk = _kernels()
+    st = [(float(a), float(b)) for a, b in steps]
+    S = np.empty((len(st), mk.N_STEP_STATS))
     rs = np.empty(4)
-    mk.run_stats(w_ref, w, _f64(result.w_load), M_shaft, i_sq_ref, rs)
+    mk.run_summary_stats(t, w_ref, w, w_load, M_shaft, i_sq_ref,
+                         np.array([a for a, _ in st], dtype=float),
+                         np.array([b for _, b in st], dtype=float), float(w0),
+                         float(stable_tol_pct), DECAY_FACTOR, S, rs)
+    per = _step_dicts(t, w_ref, w, M_shaft, i_sq_ref, st, w0, stable_tol_pct, S) if st else []
     finite = bool(rs[0])
     if not per:  # no reference step: judge the whole run against w0
-        per_eval = [_window_metrics(t, w_ref, w, M_shaft, i_sq_ref, float(result.t[0]),
+        per_eval = [_window_metrics(t, w_ref, w, M_shaft, i_sq_ref, float(t[0]),
                                     float(w0), float(w0), stable_tol_pct)]
     else:
         per_eval = per
-    mag = getattr(result, "linear_max_pole_magnitude", None)
-    t_need = decay_time_s(mag, float(result.Ts), stable_tol_pct)
+    mag = max_pole_magnitude
+    t_need = decay_time_s(mag, float(Ts), stable_tol_pct)
     for s in per_eval:
         # a finite window shorter than the linear loop needs to decay into the tolerance
         # shows nothing either way: its evidence is inconclusive, not "not converging"
@@ -281,8 +340,8 @@ def run_metrics(result: Any, stable_tol_pct: float = 10.0) -> dict[str, Any]:
     short = [s for s in per_eval if s["inconclusive"]]
     detail = ("signals not finite" if not finite else
               "; ".join(f"no convergence after the step at {s['t_step_s']:g} s" for s in bad))
-    t_end = float(result.t[-1]) if result.t.size else 0.0
-    verdict = stability_verdict(mag, sim_ok, float(result.Ts), t_end, detail)
+    t_end = float(t[-1]) if t.size else 0.0
+    verdict = stability_verdict(mag, sim_ok, float(Ts), t_end, detail)
     if short and sim_ok:
         verdict["stability_reason"] = verdict["stability_reason"].replace(
             " and the simulated response converges", "") + (
@@ -306,5 +365,5 @@ def run_metrics(result: Any, stable_tol_pct: float = 10.0) -> dict[str, Any]:
     top["steps"] = per
     top["run_peak_shaft_torque_Nm"] = float(rs[1]) if finite else None
     top["run_peak_current_A"] = float(rs[2]) if finite else None
-    top["run_iae"] = float(rs[3] * result.Ts) if finite else None
+    top["run_iae"] = float(rs[3] * Ts) if finite else None
     return top

@@ -29,53 +29,62 @@ W_FINITE, W_PEAK_M, W_PEAK_I, W_ABS_ERR_SUM, W_FINAL_ERR, W_CONVERGING, W_EXCESS
 N_WINDOW_STATS = 10
 
 
+@njit(cache=True, inline="always")
+def _absdiff(a: np.ndarray, b: np.ndarray, i: int) -> float:
+    return abs(a[i] - b[i])
+
+
 @njit(cache=True)
-def _block_sum(a: np.ndarray, lo: int, n: int) -> float:
-    """numpy's ``pairwise_sum`` of ``a[lo:lo + n]`` for ``n <= PW_BLOCKSIZE`` (its leaves)."""
+def _block_absdiff_sum(a: np.ndarray, b: np.ndarray, lo: int, n: int) -> float:
+    """numpy's ``pairwise_sum`` leaf (``n <= PW_BLOCKSIZE``: eight accumulators over
+    multiples of 8, then the rest) of the values ``|a[i] - b[i]|``, ``i`` in
+    ``[lo, lo + n)``, computed as they are read (no temporary array)."""
     if n < 8:
         res = 0.0
         for i in range(lo, lo + n):
-            res += a[i]
+            res += _absdiff(a, b, i)
         return res
-    r0 = a[lo]
-    r1 = a[lo + 1]
-    r2 = a[lo + 2]
-    r3 = a[lo + 3]
-    r4 = a[lo + 4]
-    r5 = a[lo + 5]
-    r6 = a[lo + 6]
-    r7 = a[lo + 7]
+    r0 = _absdiff(a, b, lo)
+    r1 = _absdiff(a, b, lo + 1)
+    r2 = _absdiff(a, b, lo + 2)
+    r3 = _absdiff(a, b, lo + 3)
+    r4 = _absdiff(a, b, lo + 4)
+    r5 = _absdiff(a, b, lo + 5)
+    r6 = _absdiff(a, b, lo + 6)
+    r7 = _absdiff(a, b, lo + 7)
     i = 8
     m = n - n % 8
     while i < m:
-        b = lo + i
-        r0 += a[b]
-        r1 += a[b + 1]
-        r2 += a[b + 2]
-        r3 += a[b + 3]
-        r4 += a[b + 4]
-        r5 += a[b + 5]
-        r6 += a[b + 6]
-        r7 += a[b + 7]
+        c = lo + i
+        r0 += _absdiff(a, b, c)
+        r1 += _absdiff(a, b, c + 1)
+        r2 += _absdiff(a, b, c + 2)
+        r3 += _absdiff(a, b, c + 3)
+        r4 += _absdiff(a, b, c + 4)
+        r5 += _absdiff(a, b, c + 5)
+        r6 += _absdiff(a, b, c + 6)
+        r7 += _absdiff(a, b, c + 7)
         i += 8
     res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
     while i < n:
-        res += a[lo + i]
+        res += _absdiff(a, b, lo + i)
         i += 1
     return res
 
 
 @njit(cache=True)
-def pairwise_sum(a: np.ndarray, lo: int, n: int) -> float:
-    """``np.add.reduce(a[lo:lo + n])`` without its initial 0.0, in numpy's summation order:
-    numpy's recursion (``n2 = n // 2`` rounded down to a multiple of 8, left half + right
-    half) run on an explicit stack (numba's cached recursion is not reliable)."""
+def abs_diff_sum(a: np.ndarray, b: np.ndarray, lo: int, hi: int) -> float:
+    """``np.sum(np.abs(a[lo:hi] - b[lo:hi]))``, the same number: numpy's pairwise order
+    (its recursion ``n2 = n // 2`` rounded down to a multiple of 8, left half + right half,
+    run on an explicit stack: numba's cached recursion is not reliable) over the values
+    ``|a[i] - b[i]|`` computed as they are read, the reduction started from 0.0."""
+    n = hi - lo
     if n <= PW_BLOCKSIZE:
-        return _block_sum(a, lo, n)
+        return 0.0 + _block_absdiff_sum(a, b, lo, n)
     depth = 128
     f_lo = np.empty(depth, np.int64)
     f_n = np.empty(depth, np.int64)
-    f_state = np.empty(depth, np.int64)  # 0: not split yet, 1: left half pending, 2: right
+    f_state = np.empty(depth, np.int64)
     f_left = np.empty(depth)
     f_lo[0], f_n[0], f_state[0] = lo, n, 0
     sp = 1
@@ -88,9 +97,9 @@ def pairwise_sum(a: np.ndarray, lo: int, n: int) -> float:
             f_lo[sp], f_n[sp], f_state[sp] = f_lo[top], n2, 0
             sp += 1
             continue
-        v = _block_sum(a, f_lo[top], f_n[top])
+        v = _block_absdiff_sum(a, b, f_lo[top], f_n[top])
         sp -= 1
-        while sp > 0:  # hand v to the parents
+        while sp > 0:
             par = sp - 1
             if f_state[par] == 1:
                 n2 = f_n[par] // 2
@@ -103,17 +112,7 @@ def pairwise_sum(a: np.ndarray, lo: int, n: int) -> float:
             v = f_left[par] + v
             sp -= 1
         if sp == 0:
-            return v
-
-
-@njit(cache=True)
-def abs_diff_sum(a: np.ndarray, b: np.ndarray, lo: int, hi: int) -> float:
-    """``np.sum(np.abs(a[lo:hi] - b[lo:hi]))``, the same number."""
-    n = hi - lo
-    tmp = np.empty(n)
-    for k in range(n):
-        tmp[k] = abs(a[lo + k] - b[lo + k])
-    return 0.0 + pairwise_sum(tmp, 0, n)
+            return 0.0 + v
 
 
 @njit(cache=True)
@@ -140,25 +139,25 @@ def window_stats(w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray, i_sq_ref
     """Raw figures of the window ``[lo, hi)`` into ``out`` (layout ``W_*``; indices relative
     to ``lo``, -1 for none). Figures other than the final error are valid only if finite."""
     n = hi - lo
-    finite = True
-    for k in range(lo, hi):
-        if not (np.isfinite(w[k]) and np.isfinite(M_shaft[k]) and np.isfinite(i_sq_ref[k])):
-            finite = False
-            break
-    out[W_FINITE] = 1.0 if finite else 0.0
     out[W_FINAL_ERR] = w_new - w[hi - 1]
-    if not finite:
-        return
+    finite = True
     pm = abs(M_shaft[lo])
     pi = abs(i_sq_ref[lo])
     excess = sgn * (w[lo] - w_new)
-    for k in range(lo, hi):  # maxima (finite values: any order gives the same maximum)
+    for k in range(lo, hi):  # finiteness and maxima in one pass (the maxima count only if
+        # every value is finite, and of finite values any order gives the same maximum)
+        if not (np.isfinite(w[k]) and np.isfinite(M_shaft[k]) and np.isfinite(i_sq_ref[k])):
+            finite = False
+            break
         a = abs(M_shaft[k])
         pm = a if a > pm else pm
         a = abs(i_sq_ref[k])
         pi = a if a > pi else pi
         e = sgn * (w[k] - w_new)
         excess = e if e > excess else excess
+    out[W_FINITE] = 1.0 if finite else 0.0
+    if not finite:
+        return
     last_out = -1  # the last sample outside the band: searched from the end
     for k in range(hi - 1, lo - 1, -1):
         if abs(w_new - w[k]) > band:
@@ -209,23 +208,22 @@ def run_stats(w_ref: np.ndarray, w_drive: np.ndarray, w_load: np.ndarray,
     max |M_shaft|, max |i_sq_ref|, Σ |w_ref - w_drive|] (the last three only if finite)."""
     n = w_drive.size
     finite = True
-    for k in range(n):
+    pm = abs(M_shaft[0]) if n else 0.0
+    pi = abs(i_sq_ref[0]) if n else 0.0
+    for k in range(n):  # finiteness and maxima in one pass, as in window_stats
         if not (np.isfinite(w_drive[k]) and np.isfinite(w_load[k]) and np.isfinite(M_shaft[k])
                 and np.isfinite(i_sq_ref[k])):
             finite = False
             break
-    out[0] = 1.0 if finite else 0.0
-    if not finite or n == 0:
-        return
-    pm = abs(M_shaft[0])
-    pi = abs(i_sq_ref[0])
-    for k in range(n):
         a = abs(M_shaft[k])
         if a > pm:
             pm = a
         a = abs(i_sq_ref[k])
         if a > pi:
             pi = a
+    out[0] = 1.0 if finite else 0.0
+    if not finite or n == 0:
+        return
     out[1] = pm
     out[2] = pi
     out[3] = abs_diff_sum(w_ref, w_drive, 0, n)
@@ -272,3 +270,14 @@ def steps_stats(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.nda
             window_stats(w_ref, w, M_shaft, i_sq_ref, lo, hi, w_prev, wn, sgn, tol, decay,
                          0.02 * abs(delta), 0.1 * abs(delta), 0.9 * abs(delta), out[j])
         w_prev = wn
+
+
+@njit(cache=True)
+def run_summary_stats(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, w_load: np.ndarray,
+                      M_shaft: np.ndarray, i_sq_ref: np.ndarray, step_t: np.ndarray,
+                      step_w: np.ndarray, w0: float, tol_pct: float, decay: float,
+                      out_steps: np.ndarray, out_run: np.ndarray) -> None:
+    """:func:`steps_stats` into ``out_steps`` and :func:`run_stats` into ``out_run``: every
+    raw figure of a run's metrics in one compiled call (a batch pays one dispatch, not two)."""
+    steps_stats(t, w_ref, w, M_shaft, i_sq_ref, step_t, step_w, w0, tol_pct, decay, out_steps)
+    run_stats(w_ref, w, w_load, M_shaft, i_sq_ref, out_run)

@@ -18,6 +18,7 @@ configuration-driven entry point above this is :meth:`gpcdrive.config.Config.sim
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -38,7 +39,8 @@ Plant = TwoMassParams | NonlinearTwoMass | FOCDrive
 """What :func:`simulate` accepts as the plant."""
 
 __all__ = ["Controller", "PackedRun", "Plant", "linear_loop", "linear_max_pole_magnitude",
-           "pack_two_mass", "simulate", "simulate_two_mass"]
+           "pack_two_mass", "simulate", "scratch_signals", "simulate_two_mass",
+           "time_axis", "two_mass_signals"]
 
 
 @dataclass
@@ -73,9 +75,15 @@ class PackedRun:
                 self.load_v, self.M_load0, self.x0.copy(), self.phi0, self.rng.copy(),
                 self.exc)
 
-    def run(self) -> np.ndarray:
-        """Run the kernel; returns the signal array ``(N_SIG, n_steps)``."""
-        out = np.empty((sk.N_SIG, self.n_steps))
+    def run(self, out: np.ndarray | None = None) -> np.ndarray:
+        """Run the kernel; returns the signal array ``(N_SIG, n_steps)`` (``out`` if given:
+        a C-contiguous float64 array of that shape, overwritten; a batch reuses one)."""
+        shape = (sk.N_SIG, self.n_steps)
+        if out is None:
+            out = np.empty(shape)
+        elif out.shape != shape or out.dtype != np.float64 or not out.flags.c_contiguous:
+            raise ParameterError("out", f"array of shape {out.shape}",
+                                 f"a C-contiguous float64 array of shape {shape}")
         ss = np.zeros(SENSOR_STATE_SIZE)
         ast = np.zeros(sk.act_state_size(self.ap))
         sk.run_two_mass(*self.kernel_args(), out, ss, ast)
@@ -182,6 +190,110 @@ def run_record(plant: Plant, scenario: Scenario) -> dict[str, dict[str, Any]]:
     return rec
 
 
+_scratch = threading.local()
+_axes: dict[tuple[int, float], np.ndarray] = {}
+AXES_CACHE_SIZE = 64
+
+
+def scratch_signals(n_steps: int) -> np.ndarray:
+    """This thread's scratch signal array ``(N_SIG, n_steps)``, for runs whose signals are
+    read and dropped before the next run in the same thread (a batch's rows): one array per
+    thread instead of a fresh 9·n_steps·8 bytes (and their page faults) per run.
+
+    Parameters
+    ----------
+    n_steps : int
+        Number of periods.
+
+    Returns
+    -------
+    numpy.ndarray
+        Overwritten by the next call in this thread.
+
+    Examples
+    --------
+    >>> scratch_signals(301) is scratch_signals(301), scratch_signals(301).shape
+    (True, (9, 301))
+    """
+    buf = getattr(_scratch, "buf", None)
+    if buf is None or buf.shape[1] != n_steps:
+        buf = np.empty((sk.N_SIG, n_steps))
+        _scratch.buf = buf
+    return buf
+
+
+def time_axis(n_steps: int, Ts: float) -> np.ndarray:
+    """``np.arange(n_steps) * Ts`` (s), read-only and shared per process (the same numbers).
+
+    Parameters
+    ----------
+    n_steps : int
+        Number of samples.
+    Ts : float
+        Sampling time (s).
+
+    Returns
+    -------
+    numpy.ndarray
+        Read-only sampling instants.
+
+    Examples
+    --------
+    >>> bool((time_axis(4, 0.5) == [0.0, 0.5, 1.0, 1.5]).all())
+    True
+    """
+    key = (int(n_steps), float(Ts))
+    t = _axes.get(key)
+    if t is None:
+        t = np.arange(key[0]) * key[1]
+        t.flags.writeable = False
+        _axes[key] = t
+        while len(_axes) > AXES_CACHE_SIZE:
+            _axes.pop(next(iter(_axes)), None)
+    return t
+
+
+def two_mass_signals(plant: TwoMassParams | NonlinearTwoMass, controller: Controller,
+                     scenario: Scenario, excitation: np.ndarray | None = None,
+                     out: np.ndarray | None = None) -> tuple[PackedRun, np.ndarray, float]:
+    """The raw closed-loop run of a two-mass plant: its packed arguments, the kernel's signal
+    array ``(N_SIG, n_steps)`` (rows :data:`~gpcdrive.sim.kernels.SIGNAL_NAMES`) and the
+    linear verdict's largest closed-loop pole magnitude. :func:`simulate_two_mass` wraps them
+    in a :class:`SimulationResult`; a batch that only keeps metrics reads them directly.
+
+    Parameters
+    ----------
+    plant : TwoMassParams or NonlinearTwoMass
+        The two-mass plant.
+    controller : GPCDesign, RST or PIController
+        The speed controller.
+    scenario : Scenario
+        The run.
+    excitation : ndarray, optional
+        Added to the speed controller's output, one value per period from k = 0 (A).
+    out : ndarray, optional
+        Signal array to overwrite (see :meth:`PackedRun.run`).
+
+    Returns
+    -------
+    (PackedRun, ndarray, float)
+        Packed arguments, signals, max |z| of :func:`linear_loop`.
+
+    Examples
+    --------
+    >>> import gpcdrive as g
+    >>> p = g.TwoMassParams.kiel2010()
+    >>> d = g.design_gpc(g.discretize(p, Ts=1 / 3000, d=1), g.GPCSettings())
+    >>> run, sig, mag = two_mass_signals(p, d, g.Scenario(t_end=0.1, steps=[(0.01, 45.0)]))
+    >>> sig.shape, bool(mag < 1.0)
+    ((9, 301), True)
+    """
+    run = pack_two_mass(plant, controller, scenario, excitation)
+    sig = run.run(out)
+    mag = linear_max_pole_magnitude(as_mechanics(plant).params, controller, scenario)
+    return run, sig, mag
+
+
 def simulate_two_mass(plant: TwoMassParams | NonlinearTwoMass, controller: Controller,
                       scenario: Scenario, excitation: np.ndarray | None = None
                       ) -> SimulationResult:
@@ -203,8 +315,7 @@ def simulate_two_mass(plant: TwoMassParams | NonlinearTwoMass, controller: Contr
     SimulationResult
         The recorded signals.
     """
-    run = pack_two_mass(plant, controller, scenario, excitation)
-    out = run.run()
+    run, out, mag = two_mass_signals(plant, controller, scenario, excitation)
     sig = dict(zip(sk.SIGNAL_NAMES, out, strict=True))
     return SimulationResult(
         t=np.arange(run.n_steps) * run.Ts, w_ref=sig["w_ref"], w_drive=sig["w_drive"],
@@ -212,8 +323,7 @@ def simulate_two_mass(plant: TwoMassParams | NonlinearTwoMass, controller: Contr
         i_sq_ref=sig["i_sq_ref"], twist=sig["twist"], Ts=run.Ts,
         config=run_record(plant, scenario),
         extra={"i_sq": sig["i_sq"], "M_load": sig["M_load"]},
-        linear_max_pole_magnitude=linear_max_pole_magnitude(as_mechanics(plant).params,
-                                                            controller, scenario),
+        linear_max_pole_magnitude=mag,
     )
 
 

@@ -160,7 +160,7 @@ def scenario_metrics(base_data: Mapping[str, Any], overrides: Mapping[str, Any],
         design = None
     elif design is None:
         design = cached_design(c)
-    m = c.simulate(design).metrics()
+    m = c.metrics(design)
     row: dict[str, Any] = dict(overrides)
     row.update({k: m[k] for k in SUMMARY_KEYS})
     if "max_pole_magnitude" in m:

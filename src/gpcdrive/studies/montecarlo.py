@@ -177,7 +177,7 @@ def mc_task(payload: Mapping[str, Any], start: int, stop: int) -> list[dict[str,
     for i in range(start, stop):
         p = draw(dist, payload["seed"], i)
         c = scenario_config(base, scenario_overrides(base, p))
-        m = c.simulate(design).metrics()
+        m = c.metrics(design)
         rows.append({"index": i, **p, **judge(m, payload["spec"])})
     return rows
 

@@ -136,10 +136,77 @@ def _max_pole_magnitude(rst: RST, model: DiscreteModel) -> float:
     return float(np.max(np.abs(poly.roots_z(P))))
 
 
+_loop_polys: OrderedDict[int, tuple[Any, np.ndarray, np.ndarray]] = OrderedDict()
+_lk: Any = None
+
+
+def _kernel() -> Any:
+    """:mod:`gpcdrive.sim.linear_kernel`, imported on first use (numba is heavy)."""
+    global _lk
+    if _lk is None:
+        from gpcdrive.sim import linear_kernel  # noqa: PLC0415  (numba: lazy)
+
+        _lk = linear_kernel
+    return _lk
+
+
+def _numpy_figure(params: TwoMassParams, controller: GPCDesign | RST | PIController,
+                  scenario: Any, current_loop: str | None) -> float:
+    """The figure by the numpy path (:func:`linear_loop`, :func:`_max_pole_magnitude`); it
+    remembers the controller's ``R·Δ`` and ``S`` for :func:`_compiled_figure`."""
+    rst, model = linear_loop(params, controller, scenario, current_loop)
+    mag = _max_pole_magnitude(rst, model)
+    with _linear_lock:
+        hit = _r_delta.get(id(rst))
+        if hit is not None and hit[0] is rst:
+            _loop_polys[id(controller)] = (controller, hit[1], hit[2])
+            while len(_loop_polys) > _R_DELTA_CACHE_SIZE:
+                _loop_polys.popitem(last=False)
+    return mag
+
+
+def _compiled_figure(params: TwoMassParams, controller: GPCDesign | RST | PIController,
+                     scenario: Any, current_loop: str | None) -> float:
+    """The figure of :func:`_numpy_figure`, bit for bit, by the numba kernel
+    (:func:`gpcdrive.sim.linear_kernel.max_pole_magnitude`, ~15 µs instead of ~270 µs per
+    new plant).
+
+    The controller's ``R·Δ`` and ``S`` come from its first numpy-path figure: a GPC design's
+    or an RST's polynomials are fixed, a PI controller's RST (``PIController.rst``) depends on
+    the model's ``Ts`` only, which is the controller's own. Anything the kernel does not
+    accept (a bad dead time or current-lag time constant, a plant that fails the checks of
+    :func:`~gpcdrive.plant.discrete.check_sampling`, non-finite numbers) goes to the numpy
+    path, which raises the same errors as before.
+    """
+    with _linear_lock:
+        polys = _loop_polys.get(id(controller))
+    if polys is None or polys[0] is not controller:  # not seen, or a recycled id
+        return _numpy_figure(params, controller, scenario, current_loop)
+    mode = current_loop or scenario.current_loop
+    tau = 0.0
+    if mode == "first_order":
+        tau = 1.0 / (2.0 * math.pi * float(scenario.current_bandwidth_hz))
+        if not (0.0 < tau < math.inf):  # the numpy path raises the error
+            return _numpy_figure(params, controller, scenario, current_loop)
+    d = int(scenario.dead_time)
+    status, mag = _kernel().max_pole_magnitude(
+        float(params.J_drive), float(params.J_load), float(params.c_T), float(params.d_T),
+        float(params.k_T), float(_controller_Ts(controller)), d, tau, polys[1], polys[2])
+    if status != 0:
+        return _numpy_figure(params, controller, scenario, current_loop)
+    return float(mag)
+
+
 def linear_max_pole_magnitude(params: TwoMassParams,
                               controller: GPCDesign | RST | PIController, scenario: Any,
                               current_loop: str | None = None) -> float:
     """Largest closed-loop pole magnitude of :func:`linear_loop` (< 1: linearly stable).
+
+    The first figure of a controller is computed by the numpy path
+    (``rst.max_pole_magnitude(model)``'s operations), every further new plant by the numba
+    kernel :mod:`gpcdrive.sim.linear_kernel` — the same number, bit for bit
+    (``tests/sim/test_linear_kernel.py``), ~15 µs instead of ~270 µs
+    (``benchmarks/bench_linear.py``).
 
     Examples
     --------
@@ -157,8 +224,7 @@ def linear_max_pole_magnitude(params: TwoMassParams,
         hit = _linear_cache.get(key)
     if hit is not None and hit[0] is controller:  # same object, not a recycled id
         return hit[1]
-    rst, model = linear_loop(params, controller, scenario, current_loop)
-    mag = _max_pole_magnitude(rst, model)
+    mag = _compiled_figure(params, controller, scenario, current_loop)
     with _linear_lock:
         _linear_cache[key] = (controller, mag)
         while len(_linear_cache) > LINEAR_CACHE_SIZE:

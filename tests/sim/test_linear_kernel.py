@@ -62,7 +62,7 @@ def test_compiled_figure_is_the_numpy_figure_bit_for_bit(setup):
                 rst = controller_rst(ctl, model)
                 ref = rst.max_pole_magnitude(model)
                 status, mag = mk.max_pole_magnitude(p.J_drive, p.J_load, p.c_T, p.d_T, p.k_T,
-                                                    c.Ts, d, tau_s, *_polys(rst))
+                                                    c.Ts, d, tau_s, *_polys(rst), mk.ABS_MODE)
                 assert status == mk.OK
                 assert repr(mag) == repr(ref), (p, d, mode)
                 assert (mag < 1.0) == (ref < 1.0)
@@ -85,7 +85,8 @@ def test_the_model_is_the_numpy_model(setup):
         for tau in (0.0, 1e-4, 1e-5, 1e-6):
             m = discretize(p, c.Ts, 1) if tau == 0.0 else \
                 discretize_with_current_lag(p, c.Ts, 1, tau)
-            status, A, B = mk.model_AB(p.J_drive, p.J_load, p.c_T, p.d_T, p.k_T, c.Ts, tau)
+            status, A, B = mk.model_AB(p.J_drive, p.J_load, p.c_T, p.d_T, p.k_T, c.Ts, tau,
+                                           mk.ABS_MODE)
             assert status == mk.OK
             assert A.tobytes() == m.A.tobytes() and B.tobytes() == m.B.tobytes()
 
@@ -107,7 +108,7 @@ def test_independent_cross_check_with_numpy_polynomial(setup):
             P = np.trim_zeros(P, "b")
             ref = float(np.max(np.abs(npp.polyroots(P[::-1]))))
             _, mag = mk.max_pole_magnitude(p.J_drive, p.J_load, p.c_T, p.d_T, p.k_T, c.Ts, d,
-                                           0.0, *_polys(rst))
+                                           0.0, *_polys(rst), mk.ABS_MODE)
             assert mag == pytest.approx(ref, rel=1e-7, abs=0.0)
             assert (mag < 1.0) == (ref < 1.0)
 
@@ -125,7 +126,8 @@ def test_invalid_plants_raise_the_numpy_path_errors(setup, bad):
         linear_max_pole_magnitude(p, gpc, sc)
     assert str(got.value) == str(expected.value)
     status, _ = _kernel().max_pole_magnitude(p.J_drive, p.J_load, p.c_T, p.d_T, p.k_T, c.Ts,
-                                              1, 0.0, *_polys(gpc.rst))
+                                              1, 0.0, *_polys(gpc.rst),
+                                              _kernel().ABS_MODE)
     assert status == _kernel().BAD_PLANT
 
 
@@ -141,3 +143,14 @@ def test_bad_dead_time_raises_the_numpy_path_error(setup):
     with pytest.raises(ParameterError) as got:
         linear_max_pole_magnitude(p, gpc, bad)
     assert str(got.value) == str(expected.value)
+
+
+def test_the_abs_formula_is_numpys():
+    # |z| of the roots as numpy computes it for contiguous complex arrays (its SIMD loop, not
+    # C hypot): the probed formula reproduces np.abs on values it was not probed on
+    mk = _kernel()
+    rng = np.random.default_rng(99)
+    z = rng.standard_normal(1000) * 3.0 + 1j * rng.standard_normal(1000) * 1e-3
+    out = np.empty(z.size)
+    mk._cabs_all(z.real.copy(), z.imag.copy(), mk.ABS_MODE, out)
+    assert out.tobytes() == np.abs(z).tobytes()

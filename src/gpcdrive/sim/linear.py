@@ -189,9 +189,11 @@ def _compiled_figure(params: TwoMassParams, controller: GPCDesign | RST | PICont
         if not (0.0 < tau < math.inf):  # the numpy path raises the error
             return _numpy_figure(params, controller, scenario, current_loop)
     d = int(scenario.dead_time)
-    status, mag = _kernel().max_pole_magnitude(
+    mk = _kernel()
+    status, mag = mk.max_pole_magnitude(
         float(params.J_drive), float(params.J_load), float(params.c_T), float(params.d_T),
-        float(params.k_T), float(_controller_Ts(controller)), d, tau, polys[1], polys[2])
+        float(params.k_T), float(_controller_Ts(controller)), d, tau, polys[1], polys[2],
+        mk.ABS_MODE)
     if status != 0:
         return _numpy_figure(params, controller, scenario, current_loop)
     return float(mag)

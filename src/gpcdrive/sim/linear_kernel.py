@@ -81,9 +81,14 @@ _fma: Any = intrinsic(_fma_typer)
 
 
 @njit(cache=True)
-def _cabs(re, im):
-    """numpy's ``np.absolute`` of a complex128 array element (its SIMD loop, the one used
-    for contiguous arrays: ``larger·sqrt(fma(ratio, ratio, 1))``, not C ``hypot``)."""
+def _cabs(re, im, mode):
+    """numpy's ``np.absolute`` of one element of a contiguous complex128 array.
+
+    ``mode`` (:data:`ABS_MODE`, probed at import): 0 — numpy's SIMD loop on a CPU with FMA
+    (``larger·sqrt(fma(ratio, ratio, 1))``), 1 — the same loop without FMA, 2 — C ``hypot``.
+    """
+    if mode == 2:
+        return math.hypot(re, im)
     re = abs(re)
     im = abs(im)
     if re == math.inf or im == math.inf:
@@ -93,7 +98,32 @@ def _cabs(re, im):
     larger = max(re, im)
     smaller = min(im, re)
     ratio = smaller / larger if larger != 0.0 and smaller != math.inf else 0.0
-    return math.sqrt(_fma(ratio, ratio, 1.0)) * larger
+    if mode == 0:
+        return math.sqrt(_fma(ratio, ratio, 1.0)) * larger
+    return math.sqrt(ratio * ratio + 1.0) * larger
+
+
+@njit(cache=True)
+def _cabs_all(re, im, mode, out):
+    """:func:`_cabs` of every element (for :func:`_probe_abs_mode`)."""
+    for k in range(re.size):
+        out[k] = _cabs(re[k], im[k], mode)
+
+
+def _probe_abs_mode() -> int:
+    """Which :func:`_cabs` formula this numpy's ``np.abs`` of complex arrays is (checked on
+    4096 random values of all magnitudes; 0 if none matches — the bit-identity tests then
+    fail rather than pass by luck)."""
+    rng = np.random.default_rng(0)
+    z = (rng.standard_normal(4096) * 10.0 ** rng.uniform(-5, 5, 4096)
+         + 1j * rng.standard_normal(4096) * 10.0 ** rng.uniform(-5, 5, 4096))
+    ref = np.abs(z)
+    out = np.empty(z.size)
+    for mode in (0, 1, 2):
+        _cabs_all(z.real.copy(), z.imag.copy(), mode, out)
+        if np.array_equal(out, ref):
+            return mode
+    return 0
 
 
 @njit(cache=True)
@@ -249,7 +279,7 @@ def _roots_max_abs(p, wr, wi):
 
 
 @njit(cache=True)
-def model_AB(J_drive, J_load, c_T, d_T, k_T, Ts, tau_s):
+def model_AB(J_drive, J_load, c_T, d_T, k_T, Ts, tau_s, abs_mode):
     """``(status, A, B)`` of the ZOH model (``discretize``: ``tau_s = 0``;
     ``discretize_with_current_lag``: ``tau_s > 0``), the numpy path's numbers."""
     empty = np.zeros(1)
@@ -270,7 +300,7 @@ def model_AB(J_drive, J_load, c_T, d_T, k_T, Ts, tau_s):
     nr = _roots_max_abs(q, wr2, wi2)
     if nr != 2:
         return BAD_PLANT, empty, empty
-    fastest = max(_cabs(wr2[0], wi2[0]), _cabs(wr2[1], wi2[1])) * Ts
+    fastest = max(_cabs(wr2[0], wi2[0], abs_mode), _cabs(wr2[1], wi2[1], abs_mode)) * Ts
     gain = k_T * Ts / J
     if not math.isfinite(fastest) or fastest > 1e4 or not (1e-100 <= gain <= 1e100):
         return BAD_PLANT, empty, empty
@@ -347,7 +377,7 @@ def char_poly(A, B, d, r_delta, S):
 
 
 @njit(cache=True)
-def max_pole_magnitude(J_drive, J_load, c_T, d_T, k_T, Ts, d, tau_s, r_delta, S):
+def max_pole_magnitude(J_drive, J_load, c_T, d_T, k_T, Ts, d, tau_s, r_delta, S, abs_mode):
     """``(status, max |pole|)`` of the loop ``RΔ·A + z^-(d+1) B·S`` (see module docstring).
 
     Parameters
@@ -362,6 +392,8 @@ def max_pole_magnitude(J_drive, J_load, c_T, d_T, k_T, Ts, d, tau_s, r_delta, S)
         Current-lag time constant (s); 0.0 for the pure dead-time model.
     r_delta, S : ndarray
         The controller's ``R·Δ`` and ``S`` (ascending powers of z^-1).
+    abs_mode : int
+        :data:`ABS_MODE` (how numpy computes |z|).
 
     Returns
     -------
@@ -370,7 +402,7 @@ def max_pole_magnitude(J_drive, J_load, c_T, d_T, k_T, Ts, d, tau_s, r_delta, S)
     """
     if d < 0 or d > MAX_DEAD_TIME:
         return BAD_INPUT, math.nan
-    st, A, B = model_AB(J_drive, J_load, c_T, d_T, k_T, Ts, tau_s)
+    st, A, B = model_AB(J_drive, J_load, c_T, d_T, k_T, Ts, tau_s, abs_mode)
     if st != OK:
         return st, math.nan
     P = char_poly(A, B, d, r_delta, S)
@@ -384,7 +416,11 @@ def max_pole_magnitude(J_drive, J_load, c_T, d_T, k_T, Ts, d, tau_s, r_delta, S)
         return NO_ROOTS if nr == 0 else NOT_FINITE, math.nan
     mag = 0.0
     for k in range(nr):
-        v = _cabs(wr[k], wi[k])
+        v = _cabs(wr[k], wi[k], abs_mode)
         if v > mag or k == 0:
             mag = v
     return OK, mag
+
+
+ABS_MODE = _probe_abs_mode()
+"""How this numpy computes ``np.abs`` of a complex array (see :func:`_cabs`)."""

@@ -9,6 +9,8 @@ baseline, with the dead-time and the first-order current-lag models:
   ``discretize_with_current_lag``, then ``np.convolve`` / ``np.roots``) — the path before;
 * ``compiled``: ``sim.linear._compiled_figure`` (``sim.linear_kernel.max_pole_magnitude``
   with the controller's cached RΔ and S, and the Python glue around it);
+* ``hybrid``: the alternative considered — the model and P in numba
+  (``linear_kernel.model_AB``, ``char_poly``), the roots by one ``np.roots`` in Python;
 * ``public``: ``linear_max_pole_magnitude`` on plants it has not seen (cache key, lock and
   cache insertion included) — what a Monte-Carlo scenario pays.
 
@@ -51,6 +53,19 @@ def per_call_us(fn: Callable[..., float], items: list[tuple[TwoMassParams, int]]
     return (time.perf_counter() - t0) / len(items) * 1e6
 
 
+def hybrid_figure(params: TwoMassParams, ctl: Any, scenario: Any, _: None) -> float:
+    """The figure with P from numba and its roots from ``np.roots`` (the alternative)."""
+    mk = linear._kernel()
+    _, r_delta, S = linear._loop_polys[id(ctl)]
+    tau = (1.0 / (2.0 * np.pi * float(scenario.current_bandwidth_hz))
+           if scenario.current_loop == "first_order" else 0.0)
+    Ts = linear._controller_Ts(ctl)
+    _, A, B = mk.model_AB(params.J_drive, params.J_load, params.c_T, params.d_T, params.k_T,
+                          Ts, tau, mk.ABS_MODE)
+    P = mk.char_poly(A, B, int(scenario.dead_time), r_delta, S)
+    return float(np.max(np.abs(np.roots(P))))
+
+
 def main() -> None:
     quick = "--quick" in sys.argv
     n = 1200 if quick else 3000  # > LINEAR_CACHE_SIZE = 1024: the public path always misses
@@ -68,6 +83,7 @@ def main() -> None:
             t: dict[str, float] = {}
             for path, fn in (("numpy", linear._numpy_figure),
                              ("compiled", linear._compiled_figure),
+                             ("hybrid", hybrid_figure),
                              ("public", linear.linear_max_pole_magnitude)):
                 # fresh plants per path and repetition: nothing cached between passes
                 passes = [draws(c.plant(), n, 1000 * k + len(rows)) for k in range(repeat)]
@@ -75,13 +91,15 @@ def main() -> None:
             check = draws(c.plant(), 200, 7)
             same = all(repr(linear._numpy_figure(p, ctl, scenarios[d], None))
                        == repr(linear._compiled_figure(p, ctl, scenarios[d], None))
+                       == repr(hybrid_figure(p, ctl, scenarios[d], None))
                        for p, d in check)
             results.append({"controller": name, "current_loop": mode,
                             "numpy_us": t["numpy"], "compiled_us": t["compiled"],
+                            "hybrid_numba_P_np_roots_us": t["hybrid"],
                             "public_new_plant_us": t["public"],
                             "speedup": t["numpy"] / t["compiled"],
-                            "bit_identical_on_200": same})
-            rows.append([name, mode, t["numpy"], t["compiled"], t["public"],
+                            "bit_identical_on_200_all_three": same})
+            rows.append([name, mode, t["numpy"], t["compiled"], t["hybrid"], t["public"],
                          t["numpy"] / t["compiled"], same])
     write("linear", {"n_plants_per_pass": n, "repeat": repeat, "results": results,
                      "command": "python benchmarks/bench_linear.py" + (" --quick" if quick
@@ -89,6 +107,7 @@ def main() -> None:
           [("Linear verdict of a new plant (µs per call, best pass of "
             f"{repeat} over {n} distinct plants)",
             ["controller", "current loop", "numpy path µs", "compiled µs",
+             "numba P + np.roots µs",
              "linear_max_pole_magnitude µs (new plant)", "speed-up", "bit-identical (200)"],
             rows)])
 

@@ -19,6 +19,11 @@ A simulation combines a plant, a speed controller and a scenario. Its *linear pa
 Also left out everywhere: the current limit (the loop is judged unsaturated), encoder
 quantisation and measurement noise. The closed-loop poles are the roots of
 ``P = R ΔA + z^-(d+1) B S`` (:meth:`gpcdrive.design.rst.RST.poles`).
+
+:func:`linear_max_pole_magnitude` computes the figure of a controller's first plant with numpy
+(:func:`linear_loop`, :func:`_max_pole_magnitude`) and of every further plant with the numba
+kernel :mod:`gpcdrive.sim.linear_kernel` (imported on first use), the same number bit for bit
+at a tenth of the cost (a Monte-Carlo draws a new plant per scenario).
 """
 
 from __future__ import annotations

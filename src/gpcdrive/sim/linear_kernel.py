@@ -23,6 +23,11 @@ Everything else of the numpy path (argument checks, the plant validity checks wi
 messages) stays in Python: the kernel returns a status, and on a non-zero status the caller
 runs the numpy path, which raises the error or computes the figure.
 
+Measured per new plant (``python benchmarks/bench_linear.py``, GPC and PI, both current-loop
+models): 15-25 µs here against 230-260 µs for the numpy path. The alternative — P from this
+kernel (:func:`char_poly`), its roots by one ``np.roots`` in Python — is bit-identical too but
+costs 45-60 µs (``np.roots``' own Python overhead), so the roots are taken here.
+
 Imported lazily (numba is heavy; ``gpcdrive design`` / ``config show`` must not load it).
 """
 

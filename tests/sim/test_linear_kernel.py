@@ -154,3 +154,33 @@ def test_the_abs_formula_is_numpys():
     out = np.empty(z.size)
     mk._cabs_all(z.real.copy(), z.imag.copy(), mk.ABS_MODE, out)
     assert out.tobytes() == np.abs(z).tobytes()
+
+
+def test_long_polynomials_filtered_pi_and_long_dead_times(setup):
+    # beyond the drawn loops: a filtered PI (low-pass + notch: R_f and S longer), dead times
+    # up to 40 samples, another sampling rate, and an RST whose R·Δ and S have more than 11
+    # coefficients (np.convolve's BLAS branch instead of small_correlate)
+    c, gpc, _ = setup
+    mk = _kernel()
+    fpi = cfg.load(overrides=["sim.controller='pi'", "pi.lowpass_hz=300.0", "pi.notch_hz=40.3",
+                              "pi.notch_width=0.4", "pi.notch_depth=0.1"]).pi_controller()
+    fast = cfg.load(overrides=["control.fs=8000.0"])
+    rng = np.random.default_rng(5)
+    long_rst = replace(gpc.rst, R=np.concatenate([gpc.rst.R, rng.normal(0, 1e-3, 10)]),
+                       S=np.concatenate([gpc.rst.S, rng.normal(0, 1e-2, 10)]))
+    n = 0
+    for base, ctls in ((c, (fpi, long_rst)), (fast, (fast.design(warn_unstable=False),))):
+        for p, _, _ in _draws(base.plant(), 10, 11):
+            for d in (0, 7, 40):
+                for tau in (0.0, 3e-4):
+                    model = discretize(p, base.Ts, d) if tau == 0.0 else \
+                        discretize_with_current_lag(p, base.Ts, d, tau)
+                    for ctl in ctls:
+                        rst = controller_rst(ctl, model)
+                        status, mag = mk.max_pole_magnitude(
+                            p.J_drive, p.J_load, p.c_T, p.d_T, p.k_T, base.Ts, d, tau,
+                            *_polys(rst), mk.ABS_MODE)
+                        assert status == mk.OK
+                        assert repr(mag) == repr(rst.max_pole_magnitude(model)), (d, tau)
+                        n += 1
+    assert n == 180

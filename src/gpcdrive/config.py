@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import tomllib
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -297,11 +297,17 @@ def validate_overrides(data: Mapping[str, Mapping[str, Any]],
     >>> validate_overrides(base, {"gpc.Np": 300})["gpc"]["Np"]
     300
     """
-    out = {sec: dict(body) for sec, body in data.items()}
+    # the sections an override touches are copied; the others are shared with ``data``
+    # (documents are never modified in place: a batch copies one or two sections, not ten)
+    out: dict[str, dict[str, Any]] = dict(data)  # type: ignore[arg-type]  # read-only
+    copied: set[str] = set()
     for k, v in overrides.items():
         sec, _, key = str(k).partition(".")
         if sec not in SCHEMA or key not in SCHEMA[sec] or "." in key:
             return validate(merge(data, [(sec, key, v)]))  # raises the standard error
+        if sec not in copied:
+            out[sec] = dict(data[sec])
+            copied.add(sec)
         out[sec][key] = check_value(f"{sec}.{key}", v, SCHEMA[sec][key])
     _cross_checks(out)
     return out
@@ -555,7 +561,8 @@ class Config:
         data = self.data
         values = {name: data[sec][key] for name, sec, key in _scenario_keys()}
         values["w_max_rad_s"] = self.w_max_rad_s()  # the deployed bound, default resolved
-        return Scenario(**values)
+        # the document's values passed these very fields' checks (validate): not again
+        return Scenario.from_checked(values, computed=("w_max_rad_s",))
 
     def w_max_rad_s(self) -> float:
         """The speed plausibility bound ``control.w_max_rad_s`` (rad/s), default 4 ×
@@ -652,8 +659,7 @@ class Config:
 
     def metrics(self, design: GPCDesign | None = None) -> dict[str, Any]:
         """``self.simulate(design).metrics()``, the same dict, computed without keeping the
-        signals (a batch's row): for the two-mass drive the kernel writes into this thread's
-        scratch array and the metrics read it directly; the FOC drive runs :meth:`simulate`.
+        signals (a batch's row; see :func:`batch_metrics`).
 
         Examples
         --------
@@ -661,25 +667,81 @@ class Config:
         >>> c.metrics() == c.simulate().metrics()
         True
         """
-        if self["sim"]["drive"] == "foc":
-            return self.simulate(design).metrics()
-        from gpcdrive.analysis.metrics import signal_metrics  # noqa: PLC0415  (numba)
-        from gpcdrive.sim import kernels as sk  # noqa: PLC0415
-        from gpcdrive.sim.simulate import (  # noqa: PLC0415
-            scratch_signals,
-            time_axis,
-            two_mass_signals,
-        )
+        return batch_metrics([(self, design)])[0]
 
-        check_simulation(self)
-        sc = self.scenario()
-        run, out, mag = two_mass_signals(self.mechanics(), self.controller(design), sc,
-                                         out=scratch_signals(sc.n_steps(self.Ts)))
-        s = self["sim"]
-        return signal_metrics(time_axis(run.n_steps, run.Ts), out[sk.SIG_W_REF],
-                              out[sk.SIG_W_DRIVE], out[sk.SIG_W_LOAD], out[sk.SIG_M_SHAFT],
-                              out[sk.SIG_I_SQ_REF], run.Ts, s["steps"], s["w0"], mag,
-                              s["stable_tol_pct"])
+
+def batch_metrics(runs: Sequence[tuple[Config, GPCDesign | None]]) -> list[dict[str, Any]]:
+    """``[c.simulate(d).metrics() for c, d in runs]``, the same dicts, computed the way a batch
+    needs them: without keeping any run's signals, and in three passes over ``runs`` — set up
+    every run (validation, objects, packing, linear verdict), then run each kernel into this
+    thread's scratch array and keep only its raw figures
+    (:func:`gpcdrive.analysis.metrics.raw_stats`), then turn the figures into the metrics
+    dicts. The Python passes run back to back instead of each between two kernel runs, which
+    measurably halves their cost (``benchmarks/bench_exec.py``). The FOC drive runs
+    :meth:`Config.simulate`.
+
+    Parameters
+    ----------
+    runs : sequence of (Config, GPCDesign or None)
+        Each run's configuration and design (None: :meth:`Config.controller`'s choice).
+
+    Returns
+    -------
+    list of dict
+        The metrics of each run, in order.
+
+    Examples
+    --------
+    >>> c = load(overrides=["sim.t_end=0.2", "sim.steps=[[0.01, 41.0]]"])
+    >>> pi = c.with_overrides({"sim.controller": "pi"})
+    >>> batch_metrics([(c, None), (pi, None)]) == [c.metrics(), pi.metrics()]
+    True
+    """
+    from gpcdrive.analysis.metrics import (  # noqa: PLC0415  (numba kernels)
+        metrics_from_stats,
+        raw_stats,
+    )
+    from gpcdrive.sim import kernels as sk  # noqa: PLC0415
+    from gpcdrive.sim.linear import linear_max_pole_magnitude  # noqa: PLC0415
+    from gpcdrive.sim.simulate import (  # noqa: PLC0415
+        pack_two_mass,
+        scratch_signals,
+        time_axis,
+    )
+
+    done: list[dict[str, Any] | None] = []
+    setups: list[Any] = []
+    for c, design in runs:  # pass 1: set-up (and the FOC runs whole)
+        if c["sim"]["drive"] == "foc":
+            done.append(c.simulate(design).metrics())
+            setups.append(None)
+            continue
+        check_simulation(c)  # refuse runs beyond [limits] before any work
+        sc = c.scenario()
+        mech = c.mechanics()
+        ctl = c.controller(design)
+        run = pack_two_mass(mech, ctl, sc)
+        setups.append((run, c["sim"], linear_max_pole_magnitude(mech.params, ctl, sc)))
+        done.append(None)
+    raw: list[Any] = []
+    for su in setups:  # pass 2: the kernels, raw figures only
+        if su is None:
+            raw.append(None)
+            continue
+        run, s = su[0], su[1]
+        out = run.run(scratch_signals(run.n_steps))
+        raw.append(raw_stats(time_axis(run.n_steps, run.Ts), out[sk.SIG_W_REF],
+                             out[sk.SIG_W_DRIVE], out[sk.SIG_W_LOAD], out[sk.SIG_M_SHAFT],
+                             out[sk.SIG_I_SQ_REF], s["steps"], s["w0"], s["stable_tol_pct"]))
+    result: list[dict[str, Any]] = []
+    for m, su, r in zip(done, setups, raw, strict=True):  # pass 3: the metrics dicts
+        if m is not None:
+            result.append(m)
+            continue
+        run, s, mag = su
+        result.append(metrics_from_stats(time_axis(run.n_steps, run.Ts), run.Ts, s["steps"],
+                                         s["w0"], mag, s["stable_tol_pct"], r[0], r[1]))
+    return result
 
 
 def _toml_value(v: Any) -> str:

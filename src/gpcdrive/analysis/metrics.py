@@ -67,16 +67,14 @@ VERDICT_KEYS = ("stable", "simulation_stable", "linear_stable", "max_pole_magnit
 """Top-level keys of the run verdict."""
 
 
-def _crossing_time(t: np.ndarray, w: np.ndarray, i: int, sgn: float, w_prev: float,
-                   level: float) -> float:
-    """Interpolated time of the first sample ``i`` where ``x = sgn (w - w_prev) >= level``
-    (x rising): linear between samples ``i - 1`` and ``i``."""
-    if i == 0:
-        return float(t[i])
-    x1, x0 = sgn * (w[i] - w_prev), sgn * (w[i - 1] - w_prev)
-    if x1 == x0:
-        return float(t[i])
-    return float(t[i - 1] + (level - x0) / (x1 - x0) * (t[i] - t[i - 1]))
+def _crossing_time(t_i: float, t_prev: float, x1: float, x0: float, level: float,
+                   first: bool) -> float:
+    """Interpolated time of the first sample (time ``t_i``) where ``x = sgn (w - w_prev) >=
+    level`` (x rising): linear between the sample before it (``t_prev``, ``x0``) and it
+    (``x1``); ``first``: it is the window's first sample (no sample before)."""
+    if first or x1 == x0:
+        return t_i
+    return t_prev + (level - x0) / (x1 - x0) * (t_i - t_prev)
 
 
 def _window_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray,
@@ -90,30 +88,31 @@ def _window_metrics(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np
     s = np.empty(mk.N_WINDOW_STATS)
     mk.window_stats(w_ref, w, M_shaft, i_sq_ref, 0, t.size, w_prev, w_new, sgn, tol,
                     DECAY_FACTOR, 0.02 * abs(delta), 0.1 * abs(delta), 0.9 * abs(delta), s)
-    return _window_dict(t, w, s, t_step, w_prev, w_new, window_s)
+    return _window_dict(t, 0, t.size, s.tolist(), t_step, w_prev, w_new, window_s)
 
 
-def _window_dict(t: np.ndarray, w: np.ndarray, s: np.ndarray, t_step: float, w_prev: float,
-                 w_new: float, window_s: float | None) -> dict[str, Any]:
-    """The metrics of one window (samples ``t``, ``w``) from its raw figures ``s``
-    (:func:`gpcdrive.analysis.metrics_kernel.window_stats`): the formulas of the module
-    docstring."""
+def _window_dict(ta: np.ndarray, lo: int, hi: int, s: list[float], t_step: float,
+                 w_prev: float, w_new: float, window_s: float | None) -> dict[str, Any]:
+    """The metrics of the window of samples ``lo .. hi-1`` (sampling instants ``ta``) from
+    its raw figures ``s`` (:func:`gpcdrive.analysis.metrics_kernel.window_stats`; plain
+    floats): the formulas of the module docstring."""
     mk = _kernels()
-    n = t.size
-    dt = float(t[1] - t[0]) if n > 1 else 0.0
+    t = ta.item  # t(k): the instant k as a Python float (a few are read, not the array)
+    n = hi - lo
+    dt = t(lo + 1) - t(lo) if n > 1 else 0.0
     delta = w_new - w_prev
     sgn = 1.0 if delta > 0 else -1.0
     finite = bool(s[mk.W_FINITE])
     m: dict[str, Any] = {
         "t_step_s": t_step, "w_from": w_prev, "w_to": w_new,
         "overshoot_pct": None, "settling_time_s": None, "rise_time_s": None,
-        "peak_shaft_torque_Nm": float(s[mk.W_PEAK_M]) if finite else math.inf,
-        "peak_current_A": float(s[mk.W_PEAK_I]) if finite else math.inf,
-        "iae": float(s[mk.W_ABS_ERR_SUM] * dt) if finite else math.inf,
-        "final_speed_error": float(s[mk.W_FINAL_ERR]),
+        "peak_shaft_torque_Nm": s[mk.W_PEAK_M] if finite else math.inf,
+        "peak_current_A": s[mk.W_PEAK_I] if finite else math.inf,
+        "iae": s[mk.W_ABS_ERR_SUM] * dt if finite else math.inf,
+        "final_speed_error": s[mk.W_FINAL_ERR],
     }
     if window_s is None:
-        window_s = float(t[-1] - t_step) if n else 0.0
+        window_s = t(hi - 1) - t_step if n else 0.0
     m["window_s"] = window_s
     m["converging"] = finite and bool(s[mk.W_CONVERGING])
     m["stable"] = m["converging"]
@@ -121,18 +120,23 @@ def _window_dict(t: np.ndarray, w: np.ndarray, s: np.ndarray, t_step: float, w_p
     if delta == 0.0 or not finite:
         m["settling_text"] = settling_text(None, None if delta == 0.0 else window_s)
         return m
-    m["overshoot_pct"] = float(max(0.0, float(s[mk.W_EXCESS])) / abs(delta) * 100.0)
+    m["overshoot_pct"] = max(0.0, s[mk.W_EXCESS]) / abs(delta) * 100.0
     last_out = int(s[mk.W_LAST_OUTSIDE])
     if last_out < 0:
         m["settling_time_s"] = 0.0
     elif last_out < n - 1:
-        m["settling_time_s"] = float(t[last_out + 1] - t_step)
+        m["settling_time_s"] = t(lo + last_out + 1) - t_step
     m["settled"] = m["settling_time_s"] is not None
     m["settling_text"] = settling_text(m["settling_time_s"], window_s)
     i10, i90 = int(s[mk.W_I10]), int(s[mk.W_I90])
     if i10 >= 0 and i90 >= 0:
-        m["rise_time_s"] = (_crossing_time(t, w, i90, sgn, w_prev, 0.9 * abs(delta))
-                            - _crossing_time(t, w, i10, sgn, w_prev, 0.1 * abs(delta)))
+        def cross(i: int, w_i: float, w_before: float, level: float) -> float:
+            k = lo + i
+            return _crossing_time(t(k), t(k - 1) if i > 0 else t(k), sgn * (w_i - w_prev),
+                                  sgn * (w_before - w_prev), level, i == 0)
+
+        m["rise_time_s"] = (cross(i90, s[mk.W_W90], s[mk.W_W90_PREV], 0.9 * abs(delta))
+                            - cross(i10, s[mk.W_W10], s[mk.W_W10_PREV], 0.1 * abs(delta)))
     return m
 
 
@@ -187,28 +191,35 @@ def _steps(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray,
     mk.steps_stats(t, w_ref, w, M_shaft, i_sq_ref, np.array([a for a, _ in st]),
                    np.array([b for _, b in st]), float(w0), float(stable_tol_pct),
                    DECAY_FACTOR, S)
-    return _step_dicts(t, w_ref, w, M_shaft, i_sq_ref, st, w0, stable_tol_pct, S)
+    return _step_dicts(t, st, w0, S.tolist(), stable_tol_pct,
+                       (t, w_ref, w, M_shaft, i_sq_ref))
 
 
-def _step_dicts(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray,
-                i_sq_ref: np.ndarray, st: list[tuple[float, float]], w0: float,
-                stable_tol_pct: float, S: np.ndarray) -> list[dict[str, Any]]:
-    """The per-step dicts of the steps ``st`` from their raw figures ``S``
-    (:func:`gpcdrive.analysis.metrics_kernel.steps_stats`)."""
+def _step_dicts(t: np.ndarray, st: list[tuple[float, float]], w0: float,
+                S: list[list[float]], stable_tol_pct: float,
+                arrays: tuple[np.ndarray, ...] | None) -> list[dict[str, Any]]:
+    """The per-step dicts of the steps ``st`` from their raw figures ``S`` (rows of
+    :func:`gpcdrive.analysis.metrics_kernel.steps_stats`); ``arrays`` (t, w_ref, w, M_shaft,
+    i_sq_ref) are read only for a window that is not one slice (``t`` not increasing)."""
     mk = _kernels()
     out = []
     w_prev = float(w0)
     for j, (ts, wn) in enumerate(st):
         t_next = st[j + 1][0] if j + 1 < len(st) else math.inf
-        lo, hi, count = int(S[j, mk.S_LO]), int(S[j, mk.S_HI]), int(S[j, mk.S_COUNT])
-        end = t_next if math.isfinite(t_next) else float(t[-1])
+        row = S[j]
+        lo, hi, count = int(row[mk.S_LO]), int(row[mk.S_HI]), int(row[mk.S_COUNT])
+        end = t_next if math.isfinite(t_next) else t.item(-1)
         if count == 0:
             pass
         elif count == hi - lo:  # one slice (t increasing): figures computed above
-            out.append(_window_dict(t[lo:hi], w[lo:hi], S[j], ts, w_prev, wn, end - ts))
+            out.append(_window_dict(t, lo, hi, row, ts, w_prev, wn, end - ts))
+        elif arrays is None:
+            raise ValueError("the sampling instants are not increasing: pass the signals")
         else:  # t not increasing: the samples of the mask, copied
-            sel = (t >= ts - 1e-9 * (t[1] - t[0] if t.size > 1 else 1.0)) & (t < t_next - 1e-12)
-            out.append(_window_metrics(t[sel], w_ref[sel], w[sel], M_shaft[sel], i_sq_ref[sel],
+            ta, w_ref, w, M_shaft, i_sq_ref = arrays
+            sel = ((ta >= ts - 1e-9 * (ta[1] - ta[0] if ta.size > 1 else 1.0))
+                   & (ta < t_next - 1e-12))
+            out.append(_window_metrics(ta[sel], w_ref[sel], w[sel], M_shaft[sel], i_sq_ref[sel],
                                        ts, w_prev, wn, stable_tol_pct, end - ts))
         w_prev = wn
     return out
@@ -310,21 +321,109 @@ def signal_metrics(t: Any, w_ref: Any, w_drive: Any, w_load: Any, M_shaft: Any,
     >>> m == run_metrics(r)
     True
     """
-    t, w_ref, w, w_load, M_shaft, i_sq_ref = (_f64(a) for a in (t, w_ref, w_drive, w_load,
-                                                                M_shaft, i_sq_ref))
+    ta, wr, w, wl, ms, iq = (_f64(a) for a in (t, w_ref, w_drive, w_load, M_shaft, i_sq_ref))
+    S, rs = raw_stats(ta, wr, w, wl, ms, iq, steps, w0, stable_tol_pct)
+    return metrics_from_stats(ta, Ts, steps, w0, max_pole_magnitude, stable_tol_pct, S, rs,
+                              arrays=(ta, wr, w, ms, iq))
+
+
+def raw_stats(t: np.ndarray, w_ref: np.ndarray, w_drive: np.ndarray, w_load: np.ndarray,
+              M_shaft: np.ndarray, i_sq_ref: np.ndarray, steps: Any, w0: float,
+              stable_tol_pct: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
+    """The raw figures of a run (contiguous float64 signals): every step's window row and
+    the run-wide figures (:func:`gpcdrive.analysis.metrics_kernel.run_summary_stats`, one
+    compiled call). :func:`metrics_from_stats` turns them into the metrics dict; a batch
+    keeps only these few numbers of a run, so its signals can be dropped at once.
+
+    Parameters
+    ----------
+    t : ndarray
+        Sampling instants (s).
+    w_ref, w_drive, w_load : ndarray
+        Reference, true motor and load speeds (rad/s).
+    M_shaft : ndarray
+        Shaft torque (Nm).
+    i_sq_ref : ndarray
+        q-current reference (A).
+    steps : list of [t_s, w_rad_s]
+        Reference steps.
+    w0 : float
+        Reference before the first step (rad/s).
+    stable_tol_pct : float
+        Tolerance of the convergence test (%).
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        Step rows ``(len(steps) + 1, N_STEP_STATS)`` (the last: the whole run against
+        ``w0``, filled where no step window has a sample) and the run figures (4).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(4) * 0.1
+    >>> S, rs = raw_stats(t, t * 0, t * 0, t * 0, t * 0, t * 0, [], 0.0)
+    >>> S.shape[0], rs.tolist()
+    (1, [1.0, 0.0, 0.0, 0.0])
+    """
     mk = _kernels()
     st = [(float(a), float(b)) for a, b in steps]
-    S = np.empty((len(st), mk.N_STEP_STATS))
+    S = np.empty((len(st) + 1, mk.N_STEP_STATS))
     rs = np.empty(4)
-    mk.run_summary_stats(t, w_ref, w, w_load, M_shaft, i_sq_ref,
+    mk.run_summary_stats(t, w_ref, w_drive, w_load, M_shaft, i_sq_ref,
                          np.array([a for a, _ in st], dtype=float),
                          np.array([b for _, b in st], dtype=float), float(w0),
                          float(stable_tol_pct), DECAY_FACTOR, S, rs)
-    per = _step_dicts(t, w_ref, w, M_shaft, i_sq_ref, st, w0, stable_tol_pct, S) if st else []
+    return S, rs
+
+
+def metrics_from_stats(t: np.ndarray, Ts: float, steps: Any, w0: float,
+                       max_pole_magnitude: float | None, stable_tol_pct: float,
+                       S: np.ndarray, rs: np.ndarray,
+                       arrays: tuple[np.ndarray, ...] | None = None) -> dict[str, Any]:
+    """The metrics dict of :func:`run_metrics` from a run's raw figures (:func:`raw_stats`)
+    and its sampling instants ``t`` (increasing, as every simulation's; ``arrays``: the
+    signals ``(t, w_ref, w, M_shaft, i_sq_ref)``, needed only for instants that are not).
+
+    Parameters
+    ----------
+    t : ndarray
+        Sampling instants (s).
+    Ts : float
+        Sampling time (s).
+    steps : list of [t_s, w_rad_s]
+        Reference steps.
+    w0 : float
+        Reference before the first step (rad/s).
+    max_pole_magnitude : float or None
+        The linear half of the verdict.
+    stable_tol_pct : float
+        Tolerance of the convergence test (%).
+    S, rs : ndarray
+        The raw figures of :func:`raw_stats`.
+    arrays : tuple of ndarray, optional
+        The signals, for sampling instants that are not increasing.
+
+    Returns
+    -------
+    dict
+        The same dict as :func:`run_metrics`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(4) * 0.1
+    >>> S, rs = raw_stats(t, t * 0, t * 0, t * 0, t * 0, t * 0, [], 0.0)
+    >>> metrics_from_stats(t, 0.1, [], 0.0, 0.5, 10.0, S, rs)["stable"]
+    True
+    """
+    st = [(float(a), float(b)) for a, b in steps]
+    rows = S.tolist()
+    per = _step_dicts(t, st, w0, rows, stable_tol_pct, arrays) if st else []
     finite = bool(rs[0])
-    if not per:  # no reference step: judge the whole run against w0
-        per_eval = [_window_metrics(t, w_ref, w, M_shaft, i_sq_ref, float(t[0]),
-                                    float(w0), float(w0), stable_tol_pct)]
+    if not per:  # no reference step in the run: the whole run against w0 (last row of S)
+        per_eval = [_window_dict(t, 0, t.size, rows[-1], t.item(0), float(w0), float(w0),
+                                 None)]
     else:
         per_eval = per
     mag = max_pole_magnitude

@@ -23,10 +23,12 @@ from numba import njit
 PW_BLOCKSIZE = 128
 """numpy's pairwise-summation block (``PW_BLOCKSIZE`` in numpy's ``loops_utils.h``)."""
 
-# layout of the array filled by window_stats
+# layout of the array filled by window_stats; W_W10_PREV .. W_W90: the speeds at the samples
+# before and at the 10 % and 90 % crossings (for the interpolated rise time: the figures of a
+# window need nothing else from its signals)
 W_FINITE, W_PEAK_M, W_PEAK_I, W_ABS_ERR_SUM, W_FINAL_ERR, W_CONVERGING, W_EXCESS, \
-    W_LAST_OUTSIDE, W_I10, W_I90 = range(10)
-N_WINDOW_STATS = 10
+    W_LAST_OUTSIDE, W_I10, W_I90, W_W10_PREV, W_W10, W_W90_PREV, W_W90 = range(14)
+N_WINDOW_STATS = 14
 
 
 @njit(cache=True, inline="always")
@@ -179,6 +181,10 @@ def window_stats(w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray, i_sq_ref
     out[W_LAST_OUTSIDE] = last_out
     out[W_I10] = i10
     out[W_I90] = i90
+    out[W_W10] = w[lo + i10] if i10 >= 0 else np.nan
+    out[W_W10_PREV] = w[lo + i10 - 1] if i10 > 0 else np.nan
+    out[W_W90] = w[lo + i90] if i90 >= 0 else np.nan
+    out[W_W90_PREV] = w[lo + i90 - 1] if i90 > 0 else np.nan
     out[W_ABS_ERR_SUM] = abs_diff_sum(w_ref, w, lo, hi)
     # convergence over the last 20 % (metrics._converging)
     start = lo + int(math.floor(0.8 * n))
@@ -277,7 +283,23 @@ def run_summary_stats(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, w_load: n
                       M_shaft: np.ndarray, i_sq_ref: np.ndarray, step_t: np.ndarray,
                       step_w: np.ndarray, w0: float, tol_pct: float, decay: float,
                       out_steps: np.ndarray, out_run: np.ndarray) -> None:
-    """:func:`steps_stats` into ``out_steps`` and :func:`run_stats` into ``out_run``: every
-    raw figure of a run's metrics in one compiled call (a batch pays one dispatch, not two)."""
-    steps_stats(t, w_ref, w, M_shaft, i_sq_ref, step_t, step_w, w0, tol_pct, decay, out_steps)
+    """Every raw figure of a run's metrics in one compiled call: :func:`steps_stats` into
+    the first ``step_t.size`` rows of ``out_steps`` and :func:`run_stats` into ``out_run``.
+    The last row of ``out_steps`` (``step_t.size + 1`` rows) is the whole run judged against
+    ``w0`` (the window ``[0, n)``, a step of size zero), filled only where no step window
+    has a sample (``metrics.run_metrics`` judges such a run that way)."""
+    k = step_t.size
+    steps_stats(t, w_ref, w, M_shaft, i_sq_ref, step_t, step_w, w0, tol_pct, decay,
+                out_steps[:k])
+    empty = True
+    for j in range(k):
+        if out_steps[j, S_COUNT] > 0:
+            empty = False
+    n = t.size
+    out_steps[k, S_LO] = 0
+    out_steps[k, S_HI] = n
+    out_steps[k, S_COUNT] = n
+    if empty and n > 0:
+        window_stats(w_ref, w, M_shaft, i_sq_ref, 0, n, w0, w0, -1.0, tol_pct / 100,
+                     decay, 0.0, 0.0, 0.0, out_steps[k])
     run_stats(w_ref, w, w_load, M_shaft, i_sq_ref, out_run)

@@ -19,6 +19,7 @@ Every field of :class:`Scenario` is declared once with its unit and range
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -120,6 +121,45 @@ class Scenario:
                         f"{what} steps at t <= sim.t_end = {self.t_end} s (a {what} step at "
                         f"t = {t} s lies after sim.t_end)")
 
+    @classmethod
+    def from_checked(cls, values: Mapping[str, Any],
+                     computed: tuple[str, ...] = ()) -> Scenario:
+        """The Scenario of ``values`` (every field) that already passed their fields' checks
+        (:meth:`gpcdrive.config.Config.scenario`: the configuration validates each key
+        against these very field declarations): equal to ``Scenario(**values)`` without
+        checking them a second time; sequences are stored as tuples, as the checks store
+        them. The fields named in ``computed`` (values not read from a validated document)
+        are checked.
+
+        Parameters
+        ----------
+        values : mapping
+            ``{field name: value}`` of every field.
+        computed : tuple of str
+            Fields to check all the same.
+
+        Returns
+        -------
+        Scenario
+            The scenario.
+
+        Examples
+        --------
+        >>> from dataclasses import asdict
+        >>> v = asdict(Scenario(t_end=0.5, steps=[(0.1, 45.0)]))
+        >>> Scenario.from_checked(v) == Scenario(**v)
+        True
+        """
+        obj = object.__new__(cls)
+        for name in _field_names():
+            v = values[name]
+            if isinstance(v, list | tuple):
+                v = tuple(tuple(x) if isinstance(x, list | tuple) else x for x in v)
+            object.__setattr__(obj, name, v)
+        if computed:
+            check_fields(obj, only=computed)
+        return obj
+
     def replace(self, **changes: Any) -> Scenario:
         """A copy with some fields changed (validated again).
 
@@ -153,6 +193,14 @@ class Scenario:
 
 
 _RECORD_KEYS: list[tuple[str, str, str]] = []
+_FIELD_NAMES: list[str] = []
+
+
+def _field_names() -> list[str]:
+    """Every field of :class:`Scenario`, in order (computed once)."""
+    if not _FIELD_NAMES:
+        _FIELD_NAMES.extend(Scenario.__dataclass_fields__)
+    return _FIELD_NAMES
 
 
 def _record_keys() -> list[tuple[str, str, str]]:

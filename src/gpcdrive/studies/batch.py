@@ -25,7 +25,7 @@ from collections import OrderedDict
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-from gpcdrive.config import SCHEMA, Config, check_value, validate_overrides
+from gpcdrive.config import SCHEMA, Config, batch_metrics, check_value, validate_overrides
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec import Executor, LocalExecutor, Study, StudyRun, auto_chunk_size, run_study
@@ -145,6 +145,29 @@ def chunk_design(base_data: Mapping[str, Any], keys: Iterable[str]) -> GPCDesign
     return cached_design(Config(dict(base_data)))
 
 
+PASS_SIZE = 64
+"""Scenarios set up, run and summarised per pass of :func:`gpcdrive.config.batch_metrics`
+(a task's scenarios go through it in groups of this size: the set-up of a group runs back to
+back, its memory stays small)."""
+
+
+def _row(overrides: Mapping[str, Any], m: Mapping[str, Any], keep_steps: bool
+         ) -> dict[str, Any]:
+    row: dict[str, Any] = dict(overrides)
+    row.update({k: m[k] for k in SUMMARY_KEYS})
+    if "max_pole_magnitude" in m:
+        row["max_pole_magnitude"] = m["max_pole_magnitude"]
+    if keep_steps:
+        row["steps"] = m["steps"]
+    return row
+
+
+def _with_design(c: Config, design: GPCDesign | None) -> tuple[Config, GPCDesign | None]:
+    if c["sim"]["controller"] != "gpc":
+        return c, None
+    return c, cached_design(c) if design is None else design
+
+
 def scenario_metrics(base_data: Mapping[str, Any], overrides: Mapping[str, Any],
                      keep_steps: bool = True, *,
                      design: GPCDesign | None = None) -> dict[str, Any]:
@@ -155,19 +178,30 @@ def scenario_metrics(base_data: Mapping[str, Any], overrides: Mapping[str, Any],
     linear part when the run reports it, and, with ``keep_steps``, ``steps``. ``design``:
     the scenario's GPC design if known (:func:`chunk_design`), else :func:`cached_design`.
     """
-    c = scenario_config(base_data, overrides)
-    if c["sim"]["controller"] != "gpc":
-        design = None
-    elif design is None:
-        design = cached_design(c)
-    m = c.metrics(design)
-    row: dict[str, Any] = dict(overrides)
-    row.update({k: m[k] for k in SUMMARY_KEYS})
-    if "max_pole_magnitude" in m:
-        row["max_pole_magnitude"] = m["max_pole_magnitude"]
-    if keep_steps:
-        row["steps"] = m["steps"]
-    return row
+    return scenario_rows(base_data, [overrides], keep_steps, design=design)[0]
+
+
+def scenario_rows(base_data: Mapping[str, Any], overrides: Sequence[Mapping[str, Any]],
+                  keep_steps: bool = True, *,
+                  design: GPCDesign | None = None) -> list[dict[str, Any]]:
+    """:func:`scenario_metrics` of every override dict, in order, run in passes of
+    :data:`PASS_SIZE` through :func:`gpcdrive.config.batch_metrics` (the same rows).
+
+    Examples
+    --------
+    >>> import gpcdrive.config as cfg
+    >>> base = cfg.load(overrides=["sim.t_end=0.02", "sim.steps=[[0.005, 41.0]]"])
+    >>> rows = scenario_rows(base.data, [{"sim.seed": 1}, {"sim.seed": 2}], False)
+    >>> [r["sim.seed"] for r in rows], rows[0] == scenario_metrics(base.data, {"sim.seed": 1},
+    ...                                                            False)
+    ([1, 2], True)
+    """
+    out: list[dict[str, Any]] = []
+    for a in range(0, len(overrides), PASS_SIZE):
+        part = overrides[a:a + PASS_SIZE]
+        ms = batch_metrics([_with_design(scenario_config(base_data, o), design) for o in part])
+        out.extend(_row(o, m, keep_steps) for o, m in zip(part, ms, strict=True))
+    return out
 
 
 def batch_task(payload: Mapping[str, Any], start: int, stop: int) -> list[dict[str, Any]]:
@@ -179,12 +213,12 @@ def batch_task(payload: Mapping[str, Any], start: int, stop: int) -> list[dict[s
     base, keep = payload["base"], payload["keep_steps"]
     if "grid" in payload:
         d = chunk_design(base, payload["grid"])
-        return [scenario_metrics(base, grid_point(payload["grid"], i), keep, design=d)
-                for i in range(start, stop)]
+        return scenario_rows(base, [grid_point(payload["grid"], i) for i in range(start, stop)],
+                             keep, design=d)
     off = payload["offset"]
     chunk = [payload["overrides"][i - off] for i in range(start, stop)]
     d = chunk_design(base, {k for o in chunk for k in o})
-    return [scenario_metrics(base, o, keep, design=d) for o in chunk]
+    return scenario_rows(base, chunk, keep, design=d)
 
 
 def _slice_overrides(payload: Mapping[str, Any], start: int, stop: int) -> dict[str, Any]:

@@ -29,10 +29,15 @@ from typing import Any
 
 import numpy as np
 
-from gpcdrive.config import Config
+from gpcdrive.config import Config, batch_metrics
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec import Study, auto_chunk_size
-from gpcdrive.studies.batch import cached_design, estimate_scenario_s, scenario_config
+from gpcdrive.studies.batch import (
+    PASS_SIZE,
+    cached_design,
+    estimate_scenario_s,
+    scenario_config,
+)
 
 CONTINUOUS = ("J_load_ratio", "c_T_ratio", "d_T_ratio", "backlash_deg", "friction_coulomb_Nm",
               "friction_viscous_Nms", "noise_std_rad_s")
@@ -173,12 +178,14 @@ def mc_task(payload: Mapping[str, Any], start: int, stop: int) -> list[dict[str,
     dist = {k: tuple(v) for k, v in payload["dist"].items()}
     nominal = Config(base)
     design = cached_design(nominal) if base["sim"]["controller"] == "gpc" else None
-    rows = []
-    for i in range(start, stop):
-        p = draw(dist, payload["seed"], i)
-        c = scenario_config(base, scenario_overrides(base, p))
-        m = c.metrics(design)
-        rows.append({"index": i, **p, **judge(m, payload["spec"])})
+    rows: list[dict[str, Any]] = []
+    for a in range(start, stop, PASS_SIZE):  # passes of batch_metrics (studies.batch)
+        idx = range(a, min(stop, a + PASS_SIZE))
+        ps = [draw(dist, payload["seed"], i) for i in idx]
+        ms = batch_metrics([(scenario_config(base, scenario_overrides(base, p)), design)
+                            for p in ps])
+        rows.extend({"index": i, **p, **judge(m, payload["spec"])}
+                    for i, p, m in zip(idx, ps, ms, strict=True))
     return rows
 
 

@@ -1,0 +1,107 @@
+"""The batch fast path gives the rows the full path gives (issue #15: cheap per-scenario set-up).
+
+A batch row is ``Config.metrics(design)``: the two-mass kernel writes into a per-thread scratch
+array and :func:`gpcdrive.analysis.metrics.signal_metrics` reads it, without a
+``SimulationResult``; ``Config.scenario()`` builds the Scenario from the already validated
+document without checking its fields again. The reference is the full object path,
+``Config.simulate(design).metrics()`` and ``Scenario(**values)`` (every field checked), on
+configurations that exercise every branch of the metrics and the verdict.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import asdict
+
+import numpy as np
+import pytest
+
+import gpcdrive.config as cfg
+from gpcdrive.sim.scenario import Scenario
+from gpcdrive.studies.batch import cached_design, scenario_metrics
+
+RUN = ["sim.t_end=0.3", "sim.steps=[[0.01, 50.0], [0.15, 40.0]]", "sim.noise_std_rad_s=0.01"]
+
+CASES = [
+    {},
+    {"gpc.Np": 200},                                   # linearly unstable: verdict from poles
+    {"sim.controller": "pi"},
+    {"sim.current_loop": "first_order"},
+    {"plant.backlash_deg": 5.0, "sim.seed": 3},
+    {"plant.friction_coulomb_drive_Nm": 0.5, "plant.friction_viscous_load_Nms": 0.01},
+    {"sim.encoder_lines": 4096},
+    {"sim.load_steps": [[0.0, 5.0], [0.2, 10.0]]},
+    {"sim.steps": [[0.01, 50.0], [0.1, 50.0], [0.2, 30.0]]},   # a zero-size step
+    {"sim.t_end": 0.02, "sim.steps": [[0.01, 41.0]]},            # inconclusive window
+    {"sim.J_load_ratio": 0.5, "control.dead_time": 2},
+    {"control.i_max": 2.0},                                      # current limit active
+    {"sim.steps": [[0.3, 41.0]]},                                # a step at t_end
+]
+
+
+def _same(a, b):
+    """Equal as the JSON a command prints: same keys, same order, floats by repr."""
+    return repr(a) == repr(b)
+
+
+@pytest.mark.parametrize("over", CASES, ids=[repr(c) for c in CASES])
+def test_fast_metrics_equal_the_full_path(over):
+    c = cfg.load(overrides=RUN).with_overrides(over)
+    d = cached_design(c) if c["sim"]["controller"] == "gpc" else None
+    full = c.simulate(d).metrics()
+    assert _same(c.metrics(d), full)
+    assert _same(c.metrics(d), full)  # the scratch array again: nothing left from before
+
+
+def test_fast_metrics_of_the_foc_drive_is_the_full_path():
+    c = cfg.load(overrides=["sim.drive='foc'", "sim.t_end=0.05", "sim.steps=[[0.01, 41.0]]"])
+    assert _same(c.metrics(), c.simulate().metrics())
+
+
+@pytest.mark.parametrize("over", CASES, ids=[repr(c) for c in CASES])
+def test_scenario_from_the_document_equals_the_checked_one(over):
+    c = cfg.load(overrides=RUN).with_overrides(over)
+    fast = c.scenario()
+    checked = Scenario(**asdict(fast))
+    assert fast == checked
+    assert [type(getattr(fast, k)) for k in asdict(fast)] == \
+        [type(getattr(checked, k)) for k in asdict(checked)]
+
+
+def test_scenario_from_checked_still_checks_the_computed_bound():
+    v = asdict(Scenario())
+    v["w_max_rad_s"] = -1.0
+    with pytest.raises(ValueError, match="w_max_rad_s"):
+        Scenario.from_checked(v, computed=("w_max_rad_s",))
+
+
+def test_rows_from_threads_equal_the_sequential_rows():
+    # Dask runs tasks in threads: each thread has its own scratch array
+    base = cfg.load(overrides=RUN)
+    overs = [{"plant.backlash_deg": b, "sim.seed": s} for b in (0.0, 2.52) for s in range(4)]
+    seq = [scenario_metrics(base.data, o, False) for o in overs]
+    got: dict[int, list] = {}
+
+    def work(k):
+        got[k] = [scenario_metrics(base.data, o, False) for o in overs[k::2]]
+
+    ts = [threading.Thread(target=work, args=(k,)) for k in (0, 1)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    par = [None] * len(overs)
+    par[0::2], par[1::2] = got[0], got[1]
+    assert _same(par, seq)
+
+
+def test_scratch_signals_are_per_thread():
+    from gpcdrive.sim.simulate import scratch_signals
+
+    here = scratch_signals(11)
+    there = []
+    t = threading.Thread(target=lambda: there.append(scratch_signals(11)))
+    t.start()
+    t.join()
+    assert there[0] is not here and np.shares_memory(here, here)
+    assert not np.shares_memory(here, there[0])

@@ -2,10 +2,12 @@
 
 ``python benchmarks/bench_exec.py [--quick]`` measures, in one run on this machine:
 
-* the single-run kernel rate (control steps/s of ``run_two_mass`` alone, 1 s scenario,
-  GPC, backlash, noise) — the ceiling a batch can reach per core — measured next to each
-  batch, and for the in-process batch the kernel's share of that batch's own wall time (the
-  kernel calls timed inside the batch: immune to the machine's changing load);
+* the single-run kernel rate (control steps/s of ``run_two_mass`` alone on single runs of
+  an even sample of the batch's own 1 s scenarios, median of 3 passes) — the ceiling a
+  batch can reach per core — measured right before and after each batch, and the kernel's
+  share of the worker cores' wall time (the kernel calls timed inside the workers during the
+  batch: immune to the machine's changing speed); every executor's processes are warmed up
+  first (kernels compiled or loaded: a one-time cost per process, not per scenario);
 * a sweep of 1 s scenarios (J_load ratio × backlash × seed) on ``LocalExecutor(1)``,
   ``LocalExecutor(2)`` and a Dask cluster of 2 single-thread workers on 127.0.0.1 (a real
   ``dask scheduler`` and two ``dask worker`` processes, started here): scenarios/s, control
@@ -22,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import dataclasses
 import json
 import os
 import pstats
@@ -43,8 +46,8 @@ from gpcdrive.studies.batch import (
     batch_task,
     cached_design,
     estimate_scenario_s,
-    run_sweep,
     scenario_metrics,
+    sweep_study,
     warm_up,
 )
 from gpcdrive.studies.montecarlo import mc_task, montecarlo_study
@@ -88,15 +91,53 @@ def stop_cluster(procs) -> None:
             os.killpg(p.pid, signal.SIGKILL)
 
 
-def kernel_rate(base: cfg.Config, repeat: int) -> float:
-    """Control steps/s of the kernel alone (packing outside the timing)."""
+def kernel_rate(base: cfg.Config, spec: dict, repeat: int, n_sample: int = 24) -> float:
+    """Control steps/s of the kernel alone, on single runs of the batch's own scenarios: an
+    even sample of ``n_sample`` grid points, packed outside the timing, each run once per
+    pass (one scenario after another, as single runs come: running the same one again and
+    again trains the branch predictor, ~6 % faster); the median of ``repeat`` passes."""
     from gpcdrive.sim.simulate import pack_two_mass  # noqa: PLC0415
+    from gpcdrive.studies.batch import grid_point, scenario_config  # noqa: PLC0415
 
-    c = base.with_overrides({"plant.backlash_deg": 2.52})
-    packed = pack_two_mass(c.mechanics(), c.controller(cached_design(c)), c.scenario())
-    packed.run()
-    best = min(_timed(packed.run) for _ in range(repeat))
-    return packed.n_steps / best
+    n = 1
+    for v in spec.values():
+        n *= len(v)
+    runs = []
+    for i in np.linspace(0, n - 1, n_sample).round().astype(int):
+        c = scenario_config(base.data, grid_point(spec, int(i)))
+        runs.append(pack_two_mass(c.mechanics(), c.controller(cached_design(c)),
+                                  c.scenario()))
+    runs[0].run()
+    rates = []
+    for _ in range(repeat):
+        secs = sum(_timed(r.run) for r in runs)
+        rates.append(sum(r.n_steps for r in runs) / secs)
+    return float(np.median(rates))
+
+
+def cpu_s(pids) -> float:
+    """CPU time (user + system, s) the processes ``pids`` and their children have used so
+    far (/proc)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    total = 0.0
+    todo, seen = list(pids), set()
+    while todo:
+        pid = todo.pop()
+        if pid in seen:
+            continue
+        seen.add(pid)
+        for task in Path(f"/proc/{pid}/task").glob("*/children"):
+            try:
+                todo.extend(int(c) for c in task.read_text().split())
+            except OSError:
+                pass
+    for pid in seen:
+        try:
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        total += (int(fields[11]) + int(fields[12])) / tick  # utime, stime
+    return total
 
 
 def _timed(fn) -> float:
@@ -111,36 +152,63 @@ def sweep_spec(n: int) -> dict:
             "plant.backlash_deg": [0.0, 1.0, 2.52, 5.0], "sim.seed": list(range(n_seed))}
 
 
-def batch(base, spec, ex, label: str, workers: int) -> dict:
-    if isinstance(ex, LocalExecutor) and ex.n_workers > 1:
-        warm_up(base)
-    inline = isinstance(ex, LocalExecutor) and ex.n_workers == 1
-    kernel_s = [0.0]
-    if inline:  # time the kernel calls inside this very batch (same load, same moment)
-        from gpcdrive.sim import kernels as sk  # noqa: PLC0415
+def timed_batch_task(payload, start, stop):
+    """``batch_task`` with the kernel calls timed inside the worker that runs it: each row
+    gets ``_kernel_s``, the time its scenario spent in ``run_two_mass`` (in that process, at
+    that moment: a machine whose speed varies cannot bias it)."""
+    from gpcdrive.sim import kernels as sk  # noqa: PLC0415
 
-        kernel = sk.run_two_mass
+    kernel, spent, cpu = sk.run_two_mass, [], []
 
-        def timed(*a):
-            t = time.perf_counter()
-            kernel(*a)
-            kernel_s[0] += time.perf_counter() - t
+    def timed(*a):
+        t, c = time.perf_counter(), time.thread_time()
+        kernel(*a)
+        cpu.append(time.thread_time() - c)
+        spent.append(time.perf_counter() - t)
 
-        sk.run_two_mass = timed
+    sk.run_two_mass = timed
     try:
-        t0 = time.perf_counter()
-        run = run_sweep(base, spec, ex)
-        n = sum(1 for _ in run.rows())
-        wall = time.perf_counter() - t0
+        rows = batch_task(payload, start, stop)
     finally:
-        if inline:
-            sk.run_two_mass = kernel
+        sk.run_two_mass = kernel
+    for r, k, c in zip(rows, spent, cpu, strict=True):
+        r["_kernel_s"] = k
+        r["_kernel_cpu_s"] = c
+    return rows
+
+
+def batch(base, spec, ex, label: str, workers: int, worker_pids=None) -> dict:
+    """One timed sweep on ``ex`` (``batch_task`` with the kernel timed in the workers);
+    ``worker_pids()`` (optional) gives the worker processes, whose CPU time during the batch
+    is measured."""
+    warm_up(base)  # kernels loaded in this process (a local pool forks after it)
+    st = dataclasses.replace(sweep_study(base, spec), task=timed_batch_task)
+    pids = [os.getpid()] if worker_pids is None else None
+    if worker_pids is not None:  # start the workers before the timing
+        one = dataclasses.replace(sweep_study(base, {k: v[:1] for k, v in spec.items()}),
+                                  task=timed_batch_task)
+        sum(1 for _ in run_study(one, ex).rows())
+        pids = worker_pids()
+    cpu0 = cpu_s(pids)
+    t0 = time.perf_counter()
+    run = run_study(st, ex)
+    kern, kern_cpu = [], []
+    for r in run.rows():
+        kern.append(r["_kernel_s"])
+        kern_cpu.append(r["_kernel_cpu_s"])
+    wall = time.perf_counter() - t0
+    cpu = cpu_s(pids) - cpu0
+    n = len(kern)
     steps = 3001 * n
     return {"executor": label, "workers": workers, "scenarios": n, "wall_s": wall,
             "scenarios_per_s": n / wall, "control_steps_per_s": steps / wall,
+            "worker_cpu_s": cpu, "control_steps_per_worker_cpu_s": steps / cpu,
+            "kernel_s_in_workers": float(sum(kern)),
+            "kernel_share_of_worker_wall": float(sum(kern)) / (workers * wall),
+            "kernel_cpu_s_in_workers": float(sum(kern_cpu)),
+            "kernel_share_of_worker_cpu": float(sum(kern_cpu)) / cpu,
             "chunk_size": run.study.chunk_size, "chunks": run.study.n_chunks,
-            "task_time_mean_s": float(np.mean([c["elapsed_s"] for c in run.chunk_log()])),
-            "kernel_share_of_wall": kernel_s[0] / wall if inline else None}
+            "task_time_mean_s": float(np.mean([c["elapsed_s"] for c in run.chunk_log()]))}
 
 
 def inline_kernel_share(fn) -> dict:
@@ -208,29 +276,43 @@ def main() -> None:
     n = 160 if args.quick else 2400
     base = cfg.load(overrides=RUN)
     spec = sweep_spec(n)
-    reps = 3 if args.quick else 7
-    rates = []  # the kernel alone, measured right before each batch (the load varies)
+    reps = 3
+    rates = []  # the kernel alone, measured right before and after each batch (mean)
     rows, over = [], {}
+
+    def bracket(run_batch):
+        before = kernel_rate(base, spec, reps)
+        r = run_batch()
+        rates.append(0.5 * (before + kernel_rate(base, spec, reps)))
+        rows.append(r)
+
     for w in (1, 2):
         with LocalExecutor(w) as ex:
-            rates.append(kernel_rate(base, reps))
-            rows.append(batch(base, spec, ex, f"local, {w} worker(s)", w))
+            bracket(lambda ex=ex, w=w: batch(
+                base, spec, ex, f"local, {w} worker{'s' if w > 1 else ''}"
+                + (" (in this process)" if w == 1 else " (fork pool)"), w,
+                worker_pids=ex.worker_pids if w > 1 else None))
             over[f"local {w}"] = task_overhead(ex, 100 if args.quick else 300)
     dask_ok = True
     try:
         from gpcdrive.exec.dask_client import DaskExecutor  # noqa: PLC0415
 
-        with tempfile.TemporaryDirectory() as tmp:
-            addr, procs = start_cluster(Path(tmp))
-            try:
-                with DaskExecutor(addr) as ex:
-                    ex.client.wait_for_workers(2, timeout=60)
-                    ex.client.run(warm_up, base)  # kernels loaded in each worker once
-                    rates.append(kernel_rate(base, reps))
-                    rows.append(batch(base, spec, ex, "dask, 2 workers (127.0.0.1)", 2))
-                    over["dask 2"] = task_overhead(ex, 100 if args.quick else 300)
-            finally:
-                stop_cluster(procs)
+        for nw in (1, 2):
+            with tempfile.TemporaryDirectory() as tmp:
+                addr, procs = start_cluster(Path(tmp), nw)
+                try:
+                    with DaskExecutor(addr) as ex:
+                        ex.client.wait_for_workers(nw, timeout=60)
+                        ex.client.run(warm_up, base)  # kernels loaded in each worker once
+                        label = (f"dask, {nw} worker{'s' if nw > 1 else ''} (127.0.0.1; "
+                                 f"scheduler and client on the same 2 cores)")
+                        bracket(lambda ex=ex, label=label, nw=nw, procs=procs: batch(
+                            base, spec, ex, label, nw,
+                            worker_pids=lambda procs=procs: [p.pid for p in procs[1:]]))
+                        if nw == 2:
+                            over["dask 2"] = task_overhead(ex, 100 if args.quick else 300)
+                finally:
+                    stop_cluster(procs)
     except (ImportError, RuntimeError) as e:
         dask_ok = False
         print(f"dask skipped: {e}", file=sys.stderr)
@@ -238,9 +320,10 @@ def main() -> None:
     for r, rt in zip(rows, rates, strict=True):
         r["kernel_rate_steps_per_s"] = rt
         r["kernel_rate_fraction_per_core"] = r["control_steps_per_s"] / r["workers"] / rt
+        r["kernel_rate_fraction_per_worker_cpu_s"] = r["control_steps_per_worker_cpu_s"] / rt
         r["overhead_fraction_per_task"] = (
             over["dask 2" if r["executor"].startswith("dask") else f"local {r['workers']}"]
-            ["cost_per_task_s"] / max(r["task_time_mean_s"], 1e-12))
+            ["cost_per_task_s"] / max(r["task_time_mean_s"], 1e-12))  # dask: 2-worker cost
     n_prof = 60 if args.quick else 200
     scenario_metrics(base.data, {"plant.backlash_deg": 1.0}, False)
     mc_prof = montecarlo_study(base, n=2 * n_prof, chunk_size=n_prof)
@@ -302,13 +385,16 @@ def main() -> None:
     tables = [
         ("Batch of 1 s scenarios (GPC, backlash 0-5°, noise)",
          ["executor", "scenarios", "chunk", "wall [s]", "scenarios/s", "control steps/s",
-          "kernel alone [steps/s]", "kernel-rate fraction per core",
-          "kernel share of the batch's own wall time", "task overhead / task time"],
+          "kernel share of the workers' wall time", "kernel share of the workers' CPU time",
+          "kernel alone [steps/s]",
+          "kernel-rate fraction per core (wall)", "kernel-rate fraction per worker CPU-second",
+          "task overhead / task time"],
          [[r["executor"], r["scenarios"], r["chunk_size"], r["wall_s"], r["scenarios_per_s"],
-           r["control_steps_per_s"], r["kernel_rate_steps_per_s"],
-           r["kernel_rate_fraction_per_core"],
-           "—" if r["kernel_share_of_wall"] is None else r["kernel_share_of_wall"],
-           r["overhead_fraction_per_task"]] for r in rows]),
+           r["control_steps_per_s"], r["kernel_share_of_worker_wall"],
+           r["kernel_share_of_worker_cpu"],
+           r["kernel_rate_steps_per_s"], r["kernel_rate_fraction_per_core"],
+           r["kernel_rate_fraction_per_worker_cpu_s"], r["overhead_fraction_per_task"]]
+          for r in rows]),
         ("Kernel share of one process's wall time (unprofiled, kernel calls timed inside "
          "the run: the load-independent kernel-rate fraction per core)",
          ["chunk", "scenarios", "wall [s]", "kernel [s]", "kernel share"],

@@ -137,26 +137,38 @@ def window_bounds(t: np.ndarray, t_lo: float, t_hi: float) -> tuple[int, int, in
 def window_stats(w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray, i_sq_ref: np.ndarray,
                  lo: int, hi: int, w_prev: float, w_new: float, sgn: float, tol: float,
                  decay: float, band: float, level10: float, level90: float,
-                 out: np.ndarray) -> None:
+                 out: np.ndarray, known_finite: bool = False) -> None:
     """Raw figures of the window ``[lo, hi)`` into ``out`` (layout ``W_*``; indices relative
-    to ``lo``, -1 for none). Figures other than the final error are valid only if finite."""
+    to ``lo``, -1 for none). Figures other than the final error are valid only if finite.
+    ``known_finite``: w, M_shaft and i_sq_ref are known to be finite over the window (checked
+    for the whole run by :func:`run_stats`), so the check is not repeated."""
     n = hi - lo
     out[W_FINAL_ERR] = w_new - w[hi - 1]
     finite = True
     pm = abs(M_shaft[lo])
     pi = abs(i_sq_ref[lo])
     excess = sgn * (w[lo] - w_new)
-    for k in range(lo, hi):  # finiteness and maxima in one pass (the maxima count only if
-        # every value is finite, and of finite values any order gives the same maximum)
-        if not (np.isfinite(w[k]) and np.isfinite(M_shaft[k]) and np.isfinite(i_sq_ref[k])):
-            finite = False
-            break
-        a = abs(M_shaft[k])
-        pm = a if a > pm else pm
-        a = abs(i_sq_ref[k])
-        pi = a if a > pi else pi
-        e = sgn * (w[k] - w_new)
-        excess = e if e > excess else excess
+    if known_finite:
+        for k in range(lo, hi):  # maxima (of finite values any order gives the same maximum)
+            a = abs(M_shaft[k])
+            pm = a if a > pm else pm
+            a = abs(i_sq_ref[k])
+            pi = a if a > pi else pi
+            e = sgn * (w[k] - w_new)
+            excess = e if e > excess else excess
+    else:
+        for k in range(lo, hi):  # finiteness and maxima in one pass (the maxima count only
+            # if every value is finite)
+            if not (np.isfinite(w[k]) and np.isfinite(M_shaft[k])
+                    and np.isfinite(i_sq_ref[k])):
+                finite = False
+                break
+            a = abs(M_shaft[k])
+            pm = a if a > pm else pm
+            a = abs(i_sq_ref[k])
+            pi = a if a > pi else pi
+            e = sgn * (w[k] - w_new)
+            excess = e if e > excess else excess
     out[W_FINITE] = 1.0 if finite else 0.0
     if not finite:
         return
@@ -243,7 +255,8 @@ N_STEP_STATS = N_WINDOW_STATS + 3
 @njit(cache=True)
 def steps_stats(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray,
                 i_sq_ref: np.ndarray, step_t: np.ndarray, step_w: np.ndarray, w0: float,
-                tol_pct: float, decay: float, out: np.ndarray) -> None:
+                tol_pct: float, decay: float, out: np.ndarray,
+                known_finite: bool = False) -> None:
     """Every step's window (``metrics.step_metrics``'s masks: ``t_j - 1e-9 dt <= t <
     t_{j+1} - 1e-12``) and, where it is one slice, its raw figures: row j of ``out``
     (layout ``W_*``, ``S_LO``, ``S_HI``, ``S_COUNT``) — one call per run."""
@@ -274,7 +287,8 @@ def steps_stats(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, M_shaft: np.nda
             sgn = 1.0 if delta > 0 else -1.0
             tol = tol_pct / 100 * (abs(delta) if delta != 0.0 else 1.0)
             window_stats(w_ref, w, M_shaft, i_sq_ref, lo, hi, w_prev, wn, sgn, tol, decay,
-                         0.02 * abs(delta), 0.1 * abs(delta), 0.9 * abs(delta), out[j])
+                         0.02 * abs(delta), 0.1 * abs(delta), 0.9 * abs(delta), out[j],
+                         known_finite)
         w_prev = wn
 
 
@@ -288,9 +302,11 @@ def run_summary_stats(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, w_load: n
     The last row of ``out_steps`` (``step_t.size + 1`` rows) is the whole run judged against
     ``w0`` (the window ``[0, n)``, a step of size zero), filled only where no step window
     has a sample (``metrics.run_metrics`` judges such a run that way)."""
+    run_stats(w_ref, w, w_load, M_shaft, i_sq_ref, out_run)
+    finite = out_run[0] == 1.0  # every window of a finite run is finite: not checked again
     k = step_t.size
     steps_stats(t, w_ref, w, M_shaft, i_sq_ref, step_t, step_w, w0, tol_pct, decay,
-                out_steps[:k])
+                out_steps[:k], finite)
     empty = True
     for j in range(k):
         if out_steps[j, S_COUNT] > 0:
@@ -301,5 +317,4 @@ def run_summary_stats(t: np.ndarray, w_ref: np.ndarray, w: np.ndarray, w_load: n
     out_steps[k, S_COUNT] = n
     if empty and n > 0:
         window_stats(w_ref, w, M_shaft, i_sq_ref, 0, n, w0, w0, -1.0, tol_pct / 100,
-                     decay, 0.0, 0.0, 0.0, out_steps[k])
-    run_stats(w_ref, w, w_load, M_shaft, i_sq_ref, out_run)
+                     decay, 0.0, 0.0, 0.0, out_steps[k], finite)

@@ -237,11 +237,15 @@ def warm_up(base: Config) -> None:
     """Compile (or load) the kernels in this process before a local pool forks its workers."""
     short = {"sim.t_end": 2 * base.Ts, "sim.steps": [[0.0, base["sim"]["w0"]]],
              "sim.load_steps": []}
+    ratio = float(base["sim"]["J_load_ratio"])
     for ctl in ("gpc", "pi"):
-        try:
-            scenario_metrics(base.data, {**short, "sim.controller": ctl})
-        except (ConfigError, ValueError):
-            pass  # the real runs will report it
+        # two plants: the second one's linear verdict loads the compiled one (sim.linear)
+        for r in (ratio, ratio * 1.0078125):
+            try:
+                scenario_metrics(base.data, {**short, "sim.controller": ctl,
+                                             "sim.J_load_ratio": r})
+            except (ConfigError, ValueError):
+                pass  # the real runs will report it
 
 
 def precheck_values(base: Config, spec: Mapping[str, Sequence[Any]]) -> None:

@@ -105,3 +105,25 @@ def test_scratch_signals_are_per_thread():
     t.join()
     assert there[0] is not here and np.shares_memory(here, here)
     assert not np.shares_memory(here, there[0])
+
+
+def test_mechanics_setup_is_shared_and_never_written_by_the_kernel():
+    from gpcdrive.sim.setup import mechanics_setup
+    from gpcdrive.sim.simulate import pack_two_mass
+
+    c = cfg.load(overrides=RUN).with_overrides({"plant.backlash_deg": 2.52})
+    mech, sc = c.mechanics(), c.scenario()
+    ms = mechanics_setup(mech, sc, c.Ts)
+    assert mechanics_setup(mech, sc, c.Ts) is ms  # the same set-up for the same run
+    # a profile equal as numbers but not as bits is another set-up
+    neg = sc.replace(steps=((0.01, 50.0), (0.15, -0.0)))
+    pos = sc.replace(steps=((0.01, 50.0), (0.15, 0.0)))
+    assert mechanics_setup(mech, neg, c.Ts) is not mechanics_setup(mech, pos, c.Ts)
+    before = {k: getattr(ms, k).copy() for k in ("mp", "ref_k", "ref_v", "load_k", "load_v",
+                                                  "x0")}
+    run = pack_two_mass(mech, c.controller(cached_design(c)), sc)
+    first = run.run().copy()
+    again = pack_two_mass(mech, c.controller(cached_design(c)), sc).run()
+    assert np.array_equal(first, again)
+    for k, v in before.items():  # the kernel reads the shared arrays, never writes them
+        assert np.array_equal(getattr(ms, k), v), k

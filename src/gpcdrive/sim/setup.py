@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import threading
 from dataclasses import dataclass
-from typing import Union
+from typing import Any, Union
 
 import numpy as np
 
@@ -131,9 +131,35 @@ class MechanicsSetup:
     n_steps: int
 
 
+SETUP_CACHE_SIZE = 256
+"""Mechanics set-ups remembered per process (per mechanics object and run profile): a batch
+over seeds, noise, sensors or limits packs its mechanics and profiles once. The arrays of a
+:class:`MechanicsSetup` are shared by the runs built from it: the kernels only read them
+(the initial state ``x0`` is copied for every run)."""
+_setups: dict[tuple[Any, ...], tuple[NonlinearTwoMass, MechanicsSetup]] = {}
+_setups_lock = threading.Lock()
+
+
 def mechanics_setup(mech: NonlinearTwoMass, scenario: Scenario, Ts: float) -> MechanicsSetup:
     """Packed mechanics of ``mech`` (checked against RK4's step limit), the reference and load
-    profiles and the steady state at ``scenario.w0``, for sampling time ``Ts`` (s)."""
+    profiles and the steady state at ``scenario.w0``, for sampling time ``Ts`` (s); the same
+    object again for the same mechanics object and profile (:data:`SETUP_CACHE_SIZE`)."""
+    # repr: values equal as numbers but not as bits (0.0 and -0.0) give different set-ups
+    key = (id(mech), repr((scenario.steps, scenario.load_steps, scenario.w0, scenario.t_end,
+                           float(Ts))), scenario.substeps)
+    hit = _setups.get(key)
+    if hit is not None and hit[0] is mech:  # the same object, not a recycled id
+        return hit[1]
+    ms = _mechanics_setup(mech, scenario, Ts)
+    with _setups_lock:
+        _setups[key] = (mech, ms)
+        while len(_setups) > SETUP_CACHE_SIZE:
+            _setups.pop(next(iter(_setups)), None)
+    return ms
+
+
+def _mechanics_setup(mech: NonlinearTwoMass, scenario: Scenario, Ts: float) -> MechanicsSetup:
+    """:func:`mechanics_setup`, computed."""
     p = mech.params
     check_rk4_step(p, Ts, scenario.substeps)
     mp = pack_mechanics(p, mech.backlash_deg, mech.friction_coulomb_drive_Nm,

@@ -45,9 +45,10 @@ SUMMARY_KEYS = ("overshoot_pct", "settling_time_s", "rise_time_s", "peak_shaft_t
                 "worst_final_speed_error", "simulation_stable", "linear_stable",
                 "stability_reason")
 
-SETUP_S = 1e-3
+SETUP_S = 2e-4
 """Estimated set-up + verdict + metrics time of one scenario (s), for the automatic chunk
-size (measured: about 1-2 ms on this project's machines, ``benchmarks/bench_exec.py``)."""
+size (measured: 0.1-0.2 ms per 1 s two-mass scenario in a sweep or a Monte-Carlo chunk,
+``benchmarks/bench_exec.py``: ``(1 - kernel share) × kernel time``)."""
 
 SUBSTEP_S = 2.6e-8
 """Estimated time of one RK4 sub-step of the two-mass kernel (s): 3.8e6 control steps/s

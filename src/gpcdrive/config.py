@@ -30,6 +30,7 @@ from gpcdrive.plant.nonlinear import NonlinearTwoMass
 from gpcdrive.plant.two_mass import TwoMassParams
 from gpcdrive.schema import Field, fields_of, to_config_value
 from gpcdrive.schema import check_value as _check_value
+from gpcdrive.validate import check_positive
 
 if TYPE_CHECKING:  # the runtime imports are lazy (numba)
     from gpcdrive.control.pi import PIController
@@ -77,7 +78,7 @@ and the default per-unit speed base ``gpc.speed_base_rad_s`` (current base: ``i_
 
 MECHANICS_CACHE_SIZE = 256
 """Simulated mechanics (:meth:`Config.mechanics`) remembered per process, by [plant] values."""
-_mechanics_cache: dict[tuple[Any, ...], NonlinearTwoMass] = {}
+_mechanics_cache: dict[str, NonlinearTwoMass] = {}
 _SCENARIO_KEYS: list[tuple[str, str, str]] = []
 
 
@@ -497,14 +498,17 @@ class Config:
         p = self["plant"]
         # the same frozen object for the same [plant] values and J_load ratio (a batch builds
         # and validates it once, not once per scenario); repr tells 0.0 from -0.0 and 1 from 1.0
-        key = (tuple((k, repr(v)) for k, v in p.items()), repr(self["sim"]["J_load_ratio"]))
+        ratio = self["sim"]["J_load_ratio"]
+        key = repr((tuple(p.items()), ratio))
         hit = _mechanics_cache.get(key)
         if hit is not None:
             return hit
-        m = NonlinearTwoMass(
-            self.plant(), p["backlash_deg"], p["friction_coulomb_drive_Nm"],
-            p["friction_viscous_drive_Nms"], p["friction_coulomb_load_Nm"],
-            p["friction_viscous_load_Nms"]).with_load_ratio(self["sim"]["J_load_ratio"])
+        # == NonlinearTwoMass(self.plant(), ...).with_load_ratio(ratio), built once
+        params = TwoMassParams(p["J_drive"], p["J_load"] * check_positive("ratio", ratio),
+                               p["c_T"], p["d_T"], p["k_T"])
+        m = NonlinearTwoMass(params, p["backlash_deg"], p["friction_coulomb_drive_Nm"],
+                             p["friction_viscous_drive_Nms"], p["friction_coulomb_load_Nm"],
+                             p["friction_viscous_load_Nms"])
         _mechanics_cache[key] = m
         while len(_mechanics_cache) > MECHANICS_CACHE_SIZE:
             _mechanics_cache.pop(next(iter(_mechanics_cache)), None)

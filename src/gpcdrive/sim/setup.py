@@ -137,6 +137,7 @@ over seeds, noise, sensors or limits packs its mechanics and profiles once. The 
 :class:`MechanicsSetup` are shared by the runs built from it: the kernels only read them
 (the initial state ``x0`` is copied for every run)."""
 _setups: dict[tuple[Any, ...], tuple[NonlinearTwoMass, MechanicsSetup]] = {}
+_profiles: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]] = {}
 _setups_lock = threading.Lock()
 
 
@@ -145,12 +146,19 @@ def mechanics_setup(mech: NonlinearTwoMass, scenario: Scenario, Ts: float) -> Me
     profiles and the steady state at ``scenario.w0``, for sampling time ``Ts`` (s); the same
     object again for the same mechanics object and profile (:data:`SETUP_CACHE_SIZE`)."""
     # repr: values equal as numbers but not as bits (0.0 and -0.0) give different set-ups
-    key = (id(mech), repr((scenario.steps, scenario.load_steps, scenario.w0, scenario.t_end,
-                           float(Ts))), scenario.substeps)
+    profile = repr((scenario.steps, scenario.load_steps, float(Ts)))
+    key = (id(mech), profile, repr((scenario.w0, scenario.t_end)), scenario.substeps)
     hit = _setups.get(key)
     if hit is not None and hit[0] is mech:  # the same object, not a recycled id
         return hit[1]
-    ms = _mechanics_setup(mech, scenario, Ts)
+    prof = _profiles.get(profile)  # the profiles alone (a Monte-Carlo: every plant new)
+    if prof is None:
+        prof = _profile_arrays(scenario, Ts)
+        with _setups_lock:
+            _profiles[profile] = prof
+            while len(_profiles) > SETUP_CACHE_SIZE:
+                _profiles.pop(next(iter(_profiles)), None)
+    ms = _mechanics_setup(mech, scenario, Ts, prof)
     with _setups_lock:
         _setups[key] = (mech, ms)
         while len(_setups) > SETUP_CACHE_SIZE:
@@ -158,17 +166,27 @@ def mechanics_setup(mech: NonlinearTwoMass, scenario: Scenario, Ts: float) -> Me
     return ms
 
 
-def _mechanics_setup(mech: NonlinearTwoMass, scenario: Scenario, Ts: float) -> MechanicsSetup:
-    """:func:`mechanics_setup`, computed."""
+def _profile_arrays(scenario: Scenario, Ts: float) -> tuple[np.ndarray, np.ndarray,
+                                                             np.ndarray, np.ndarray, float]:
+    """Sample indices and values of the reference and load profiles, and the load torque at
+    t = 0 (Nm)."""
+    ref_k, ref_v = step_indices(scenario.steps, Ts)
+    load_k, load_v = step_indices(scenario.load_steps, Ts)
+    load_steps_at_0 = load_v[load_k == 0]
+    M_load0 = float(load_steps_at_0[-1]) if load_steps_at_0.size else 0.0
+    return ref_k, ref_v, load_k, load_v, M_load0
+
+
+def _mechanics_setup(mech: NonlinearTwoMass, scenario: Scenario, Ts: float,
+                     profiles: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]
+                     ) -> MechanicsSetup:
+    """:func:`mechanics_setup`, computed (``profiles``: :func:`_profile_arrays`)."""
     p = mech.params
     check_rk4_step(p, Ts, scenario.substeps)
     mp = pack_mechanics(p, mech.backlash_deg, mech.friction_coulomb_drive_Nm,
                         mech.friction_viscous_drive_Nms, mech.friction_coulomb_load_Nm,
                         mech.friction_viscous_load_Nms)
-    ref_k, ref_v = step_indices(scenario.steps, Ts)
-    load_k, load_v = step_indices(scenario.load_steps, Ts)
-    load_steps_at_0 = load_v[load_k == 0]
-    M_load0 = float(load_steps_at_0[-1]) if load_steps_at_0.size else 0.0
+    ref_k, ref_v, load_k, load_v, M_load0 = profiles
     w0 = scenario.w0
     x0, M_motor0 = steady_state(p, mp, w0, M_load0)
     return MechanicsSetup(p, mp, ref_k, ref_v, load_k, load_v, M_load0, w0, x0, M_motor0,

@@ -59,7 +59,12 @@ def _noop(payload, start, stop):
     return [{"i": i} for i in range(start, stop)]
 
 
-def start_cluster(tmp: Path, n_workers: int = 2):
+WORKER_ENV = {"DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False"}
+"""Dask workers for compute: without the worker's statistical profiler (it samples every
+thread's stack every 10 ms, a few % of a busy worker's CPU; docs/scale-out.md)."""
+
+
+def start_cluster(tmp: Path, n_workers: int = 2, worker_env: dict | None = None):
     exe = shutil.which("dask") or str(Path(sys.executable).parent / "dask")
     sched = tmp / "scheduler.json"
     kw = dict(stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
@@ -72,9 +77,11 @@ def start_cluster(tmp: Path, n_workers: int = 2):
         time.sleep(0.2)
     time.sleep(0.2)
     addr = json.loads(sched.read_text())["address"]
+    env = {**os.environ, **(WORKER_ENV if worker_env is None else worker_env)}
     for _ in range(n_workers):
         procs.append(subprocess.Popen([exe, "worker", addr, "--nthreads", "1", "--no-nanny",
-                                       "--no-dashboard", "--host", "127.0.0.1"], **kw))
+                                       "--no-dashboard", "--host", "127.0.0.1"], env=env,
+                                      **kw))
     return addr, procs
 
 
@@ -272,7 +279,10 @@ def setup_profile(fn, top: tuple[str, str]) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--worker-profiler", action="store_true",
+                    help="keep the Dask workers' statistical profiler on (Dask's default)")
     args = ap.parse_args()
+    worker_env = {} if args.worker_profiler else WORKER_ENV
     n = 160 if args.quick else 2400
     base = cfg.load(overrides=RUN)
     spec = sweep_spec(n)
@@ -299,7 +309,7 @@ def main() -> None:
 
         for nw in (1, 2):
             with tempfile.TemporaryDirectory() as tmp:
-                addr, procs = start_cluster(Path(tmp), nw)
+                addr, procs = start_cluster(Path(tmp), nw, worker_env)
                 try:
                     with DaskExecutor(addr) as ex:
                         ex.client.wait_for_workers(nw, timeout=60)

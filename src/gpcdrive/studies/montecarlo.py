@@ -29,15 +29,20 @@ from typing import Any
 
 import numpy as np
 
-from gpcdrive.config import Config, batch_metrics
+from gpcdrive.config import Config, batch_metrics, objects_metrics
+from gpcdrive.cost import check_simulation
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec import Study, auto_chunk_size
+from gpcdrive.plant.nonlinear import NonlinearTwoMass
+from gpcdrive.plant.two_mass import TwoMassParams
+from gpcdrive.sim.scenario import Scenario
 from gpcdrive.studies.batch import (
     PASS_SIZE,
     cached_design,
     estimate_scenario_s,
     scenario_config,
 )
+from gpcdrive.validate import check_positive
 
 CONTINUOUS = ("J_load_ratio", "c_T_ratio", "d_T_ratio", "backlash_deg", "friction_coulomb_Nm",
               "friction_viscous_Nms", "noise_std_rad_s")
@@ -178,15 +183,72 @@ def mc_task(payload: Mapping[str, Any], start: int, stop: int) -> list[dict[str,
     dist = {k: tuple(v) for k, v in payload["dist"].items()}
     nominal = Config(base)
     design = cached_design(nominal) if base["sim"]["controller"] == "gpc" else None
+    drawn = None if base["sim"]["drive"] == "foc" else DrawnRuns(nominal, design)
     rows: list[dict[str, Any]] = []
-    for a in range(start, stop, PASS_SIZE):  # passes of batch_metrics (studies.batch)
+    for a in range(start, stop, PASS_SIZE):  # passes of objects_metrics (config)
         idx = range(a, min(stop, a + PASS_SIZE))
         ps = [draw(dist, payload["seed"], i) for i in idx]
-        ms = batch_metrics([(scenario_config(base, scenario_overrides(base, p)), design)
-                            for p in ps])
+        if drawn is None:
+            ms = batch_metrics([(scenario_config(base, scenario_overrides(base, p)), design)
+                                for p in ps])
+        else:
+            ms = objects_metrics([drawn.run(p) for p in ps])
         rows.extend({"index": i, **p, **judge(m, payload["spec"])}
                     for i, p, m in zip(idx, ps, ms, strict=True))
     return rows
+
+
+class DrawnRuns:
+    """The two-mass runs of drawn plants as objects: ``run(p)`` is
+    ``(c.mechanics(), c.controller(design), c.scenario())`` of the configuration
+    ``c = scenario_config(base, scenario_overrides(base, p))`` — the same numbers, built from
+    the nominal objects without a configuration per scenario (the study checked the corners of
+    the distributions' box as whole configurations; each drawn value lies inside it, and the
+    objects check their own fields: the same declarations). The controller is one object for
+    every drawn plant (its caches, e.g. the compiled linear verdict, apply).
+
+    Parameters
+    ----------
+    nominal : Config
+        The nominal configuration (two-mass drive).
+    design : GPCDesign or None
+        Its GPC design (None for the PI).
+
+    Examples
+    --------
+    >>> import gpcdrive.config as cfg
+    >>> c = cfg.load(overrides=["sim.t_end=0.05", "sim.steps=[[0.01, 41.0]]"])
+    >>> d = distributions(c["montecarlo"])
+    >>> p = draw(d, 0, 3)
+    >>> mech, ctl, sc = DrawnRuns(c, c.design(warn_unstable=False)).run(p)
+    >>> c2 = scenario_config(c.data, scenario_overrides(c.data, p))
+    >>> mech == c2.mechanics(), sc == c2.scenario()
+    (True, True)
+    """
+
+    def __init__(self, nominal: Config, design: Any) -> None:
+        check_simulation(nominal)  # the drawn keys do not change the run's cost
+        self.plant = nominal["plant"]
+        self.sim = nominal["sim"]
+        self.dead_time = nominal["control"]["dead_time"]
+        self.controller = nominal.controller(design)
+        sc = nominal.scenario()
+        self.values = {name: getattr(sc, name) for name in Scenario.__dataclass_fields__}
+
+    def run(self, p: Mapping[str, Any]) -> tuple[NonlinearTwoMass, Any, Scenario]:
+        """``(mechanics, controller, scenario)`` of the drawn parameters ``p``."""
+        pl = self.plant
+        ratio = self.sim["J_load_ratio"] * p["J_load_ratio"]  # as scenario_overrides
+        params = TwoMassParams(pl["J_drive"], pl["J_load"] * check_positive("ratio", ratio),
+                               pl["c_T"] * p["c_T_ratio"], pl["d_T"] * p["d_T_ratio"],
+                               pl["k_T"])
+        fc, fv = p["friction_coulomb_Nm"], p["friction_viscous_Nms"]
+        mech = NonlinearTwoMass(params, p["backlash_deg"], fc, fv, fc, fv)
+        sc = Scenario.from_checked(
+            {**self.values, "dead_time": self.dead_time + int(p["extra_dead_time"]),
+             "noise_std_rad_s": p["noise_std_rad_s"], "seed": p["noise_seed"]},
+            computed=("dead_time", "noise_std_rad_s", "seed"))
+        return mech, self.controller, sc
 
 
 MAX_N = 10_000_000

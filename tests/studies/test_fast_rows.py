@@ -127,3 +127,39 @@ def test_mechanics_setup_is_shared_and_never_written_by_the_kernel():
     assert np.array_equal(first, again)
     for k, v in before.items():  # the kernel reads the shared arrays, never writes them
         assert np.array_equal(getattr(ms, k), v), k
+
+
+MC_RUN = ["sim.t_end=0.2", "sim.steps=[[0.01, 50.0], [0.1, 40.0]]",
+          "montecarlo.extra_dead_time_max=2", "montecarlo.backlash_deg=[0.0, 5.0]",
+          "montecarlo.friction_coulomb_Nm=[0.0, 0.5]",
+          "montecarlo.friction_viscous_Nms=[0.0, 0.02]",
+          "montecarlo.noise_std_rad_s=[0.0, 0.05]", "montecarlo.J_load_ratio=[0.4, 1.8]"]
+
+
+@pytest.mark.parametrize("ctl", ["gpc", "pi"])
+def test_monte_carlo_rows_equal_the_full_path(ctl):
+    # the reference: a configuration per drawn plant, simulated whole (SimulationResult)
+    from gpcdrive.studies.montecarlo import (
+        PARAMS,
+        DrawnRuns,
+        judge,
+        mc_task,
+        montecarlo_study,
+        scenario_config,
+        scenario_overrides,
+    )
+
+    base = cfg.load(overrides=MC_RUN)
+    st = montecarlo_study(base, n=24, chunk_size=24, controller=ctl)
+    pl = st.payload
+    nominal = cfg.Config(pl["base"])
+    design = cached_design(nominal) if ctl == "gpc" else None
+    rows = mc_task(pl, 0, 24)
+    drawn = DrawnRuns(nominal, design)
+    for r in rows:
+        p = {k: r[k] for k in (*PARAMS, "noise_seed")}  # the draw, as the row holds it
+        c = scenario_config(pl["base"], scenario_overrides(pl["base"], p))
+        mech, _, sc = drawn.run(p)
+        assert mech == c.mechanics() and sc == c.scenario()
+        full = judge(c.simulate(design).metrics(), pl["spec"])
+        assert _same({k: r[k] for k in full}, full), r["index"]

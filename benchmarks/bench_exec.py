@@ -266,14 +266,17 @@ def setup_profile(fn, top: tuple[str, str]) -> dict:
     cum = {}
     for (file, _, name), (_, _, _, ct, _) in st.stats.items():
         cum[(Path(file).name, name)] = cum.get((Path(file).name, name), 0.0) + ct
-    parts = {"kernel run_two_mass": ("kernels.py", "run_two_mass"),
-             "linear verdict (poles)": ("linear.py", "linear_max_pole_magnitude"),
-             "metrics": ("metrics.py", "run_metrics"),
-             "packing (controller, mechanics)": ("simulate.py", "pack_two_mass"),
-             "GPC design (cache misses)": ("gpc.py", "design_gpc"),
-             "scenario validation": ("batch.py", "scenario_config")}
+    parts = {"kernel run_two_mass": [("kernels.py", "run_two_mass")],
+             "linear verdict (poles)": [("linear.py", "linear_max_pole_magnitude")],
+             "metrics (raw figures, dicts)": [("metrics.py", "raw_stats"),
+                                              ("metrics.py", "metrics_from_stats")],
+             "packing (controller, mechanics)": [("simulate.py", "pack_two_mass")],
+             "GPC design (cache misses)": [("gpc.py", "design_gpc")],
+             "scenario objects (validation, Scenario, mechanics)": [
+                 ("batch.py", "scenario_config"), ("config.py", "scenario"),
+                 ("config.py", "mechanics"), ("montecarlo.py", "run")]}
     prof_total = cum.get(top, total)
-    return {k: cum.get(v, 0.0) / prof_total for k, v in parts.items()}
+    return {k: sum(cum.get(e, 0.0) for e in v) / prof_total for k, v in parts.items()}
 
 
 def main() -> None:

@@ -6,7 +6,8 @@ controller — the GPC of ``[gpc]`` (a tuned design: ``--config tuned.toml``) or
 ``--controller pi`` — on each, and reports the probability of instability and of each spec
 violation (the ``[tune]`` bounds) with 95 % Wilson intervals, the worst cases and the two
 most influential parameters. With ``--out``: rows streamed to ``DIR/parts`` (a rerun resumes),
-``results.csv``, ``montecarlo.json``, ``histograms.png``, ``failure_map.png``.
+``results.csv``, ``montecarlo.json``, ``histograms.png``, ``failure_map.png`` (and with
+``--parquet`` ``results.parquet``: the rows with typed columns).
 """
 
 from __future__ import annotations
@@ -34,10 +35,12 @@ from gpcdrive.cli.execopts import check_workers, executor_options, open_executor
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec import ChunkStore, run_study
 from gpcdrive.exec.chunked import atomic_write_lines
+from gpcdrive.exec.parquet import write_parquet
 from gpcdrive.fileio import csv_cell, unit_header
 from gpcdrive.studies.montecarlo import (
     METRICS,
     PARAMS,
+    ROW_COLUMNS,
     MonteCarloSummary,
     montecarlo_study,
 )
@@ -92,11 +95,14 @@ def _text(s: dict[str, Any]) -> str:
 @click.option("--chunk-size", type=int, default=None, metavar="N",
               help="Scenarios per task (default: about 2 s of work).")
 @click.option("--fresh", is_flag=True, help="With --out: recompute every chunk.")
+@click.option("--parquet", is_flag=True,
+              help="With --out: also write results.parquet (typed columns, floats exact; "
+                   "needs pyarrow: pip install 'gpcdrive[parquet]').")
 @handle_errors
 def montecarlo(config_path: str | None, preset: str | None, overrides: tuple[str, ...],
                as_json: bool, out_dir: str | None, quiet: bool, n: int | None,
                controller: str | None, scheduler: str | None, workers: int | None,
-               chunk_size: int | None, fresh: bool) -> None:
+               chunk_size: int | None, fresh: bool, parquet: bool) -> None:
     """Draw N drives from [montecarlo]'s distributions, run the controller on each, report
     the probability of instability and of every [tune] spec violation."""
     c = load_config(config_path, preset, overrides)
@@ -105,6 +111,8 @@ def montecarlo(config_path: str | None, preset: str | None, overrides: tuple[str
         raise ConfigError(f"--n = {n} is invalid: allowed an integer >= 1")
     if chunk_size is not None and chunk_size < 1:
         raise ConfigError(f"--chunk-size = {chunk_size} is invalid: allowed an integer >= 1")
+    if parquet and out_dir is None:
+        raise ConfigError("--parquet is invalid without --out: allowed with --out DIR")
     out = prepare_out_dir(out_dir)
     study = montecarlo_study(c, n=n, controller=controller, chunk_size=chunk_size)
     with tempfile.TemporaryDirectory(prefix="gpcdrive-mc-") as tmp:
@@ -123,17 +131,19 @@ def montecarlo(config_path: str | None, preset: str | None, overrides: tuple[str
                     "rerun_chunks": run.reruns, "wall_s": run.wall_s,
                     "workers_used": run.workers(), "study_key": store.key}
         if out is not None:
-            _write(out, run, summ, s)
+            _write(out, run, summ, s, parquet)
     if as_json:
         echo_json(s)
     elif not quiet:
         click.echo(_text(s))
         if out is not None:
             click.echo(f"wrote {out / 'results.csv'}, {out / 'montecarlo.json'}, "
-                       f"{out / 'histograms.png'}, {out / 'failure_map.png'}")
+                       f"{out / 'histograms.png'}, {out / 'failure_map.png'}"
+                       + (f", {out / 'results.parquet'}" if parquet else ""))
 
 
-def _write(out: Path, run: Any, summ: MonteCarloSummary, s: dict[str, Any]) -> None:
+def _write(out: Path, run: Any, summ: MonteCarloSummary, s: dict[str, Any],
+           parquet: bool = False) -> None:
     # lazy: matplotlib only when figures are written
     from gpcdrive.report.montecarlo_plots import (  # noqa: PLC0415
         plot_failure_map,
@@ -143,9 +153,12 @@ def _write(out: Path, run: Any, summ: MonteCarloSummary, s: dict[str, Any]) -> N
 
     a = summ.arrays()
     px, py = s["most_influential"]
-    members = ["results.csv", "histograms.png", "failure_map.png", "montecarlo.json"]
+    members = ["results.csv", "histograms.png", "failure_map.png", "montecarlo.json",
+               "results.parquet"]
     with output_set(out, members) as w:  # the summary set replaced as a whole, or not at all
         atomic_write_lines(w.path("results.csv"), _csv_lines(run.rows()))  # streamed
+        if parquet:  # the same rows, typed columns (pyarrow)
+            write_parquet(w.path("results.parquet"), run.rows(), ROW_COLUMNS)
         w.write("histograms.png", figure_png(plot_histograms(a)))
         w.write("failure_map.png", figure_png(plot_failure_map(
             a, px, py, summ.dist, s["influence_target"])))

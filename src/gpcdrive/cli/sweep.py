@@ -30,9 +30,16 @@ from gpcdrive.config import SCHEMA, Config, load_file
 from gpcdrive.cost import check_simulation, check_sweep
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec.chunked import atomic_write_lines
+from gpcdrive.exec.parquet import write_parquet
 from gpcdrive.fileio import csv_cell, unit_header
 from gpcdrive.jsonio import dumps
-from gpcdrive.studies.batch import SUMMARY_KEYS, check_grid, run_sweep, sweep_study
+from gpcdrive.studies.batch import (
+    SUMMARY_KEYS,
+    check_grid,
+    row_columns,
+    run_sweep,
+    sweep_study,
+)
 
 TABLE_KEYS = ("worst_overshoot_pct", "worst_settling_text", "worst_peak_shaft_torque_Nm",
               "worst_peak_current_A", "run_iae", "max_pole_magnitude", "stable")
@@ -225,16 +232,21 @@ MAX_IN_MEMORY = 100_000
               help="Directory for sweep.csv; rows are streamed to DIR/parts as chunks "
                    "finish, and a rerun into DIR skips the finished chunks.")
 @click.option("--fresh", is_flag=True, help="With --out: recompute every chunk.")
+@click.option("--parquet", is_flag=True,
+              help="With --out: also write sweep.parquet (typed columns, floats exact; "
+                   "needs pyarrow: pip install 'gpcdrive[parquet]').")
 @click.option("--quiet", is_flag=True, help="No progress bar, no table.")
 @handle_errors
 def sweep(config_path: str | None, preset: str | None, overrides: tuple[str, ...],
           grid_items: tuple[str, ...], grid_file: str | None, scheduler: str | None,
           workers: int | None, chunk_size: int | None, as_json: bool, out_dir: str | None,
-          fresh: bool, quiet: bool) -> None:
+          fresh: bool, parquet: bool, quiet: bool) -> None:
     """Simulate every point of a grid of config values in parallel; print the metrics table."""
     c = load_config(config_path, preset, overrides)
     spec = parse_grid(grid_items, grid_file)
     check_workers(workers)
+    if parquet and out_dir is None:
+        raise ConfigError("--parquet is invalid without --out: allowed with --out DIR")
     if chunk_size is not None and chunk_size < 1:
         raise ConfigError(f"--chunk-size = {chunk_size} is invalid: allowed an integer >= 1")
     n = check_grid(spec)
@@ -256,6 +268,11 @@ def sweep(config_path: str | None, preset: str | None, overrides: tuple[str, ...
     out_path = out / "sweep.csv" if out is not None else None
     if out_path is not None:
         write_csv(out_path, run.rows(), keys)
+        pq_path = out_path.with_name("sweep.parquet")
+        if parquet:  # the same rows, typed columns (pyarrow)
+            write_parquet(pq_path, run.rows(), row_columns(keys))
+        else:  # no sweep.parquet of an older run beside this run's sweep.csv
+            pq_path.unlink(missing_ok=True)
     if as_json:
         click.echo("[" + ",".join(dumps(r) for r in run.rows()) + "]")
     elif not quiet:
@@ -264,4 +281,4 @@ def sweep(config_path: str | None, preset: str | None, overrides: tuple[str, ...
         if run.resumed:
             click.echo(f"resumed: {run.resumed} of {study.n_chunks} chunks were on disk")
         if out_path is not None:
-            click.echo(f"wrote {out_path}")
+            click.echo(f"wrote {out_path}" + (f", {pq_path}" if parquet else ""))

@@ -45,6 +45,32 @@ SUMMARY_KEYS = ("overshoot_pct", "settling_time_s", "rise_time_s", "peak_shaft_t
                 "worst_final_speed_error", "simulation_stable", "linear_stable",
                 "stability_reason")
 
+SUMMARY_KINDS = {"stable": "bool", "simulation_stable": "bool", "linear_stable": "bool",
+                 "worst_settling_text": "str", "stability_reason": "str"}
+"""Column kinds (:data:`gpcdrive.exec.parquet.KINDS`) of the :data:`SUMMARY_KEYS` that are not
+floats."""
+
+
+def row_columns(keys: Sequence[str]) -> list[tuple[str, str]]:
+    """``(column, kind)`` of a sweep's rows: the grid keys (kinds from their fields), then
+    :data:`SUMMARY_KEYS` and ``max_pole_magnitude`` (the columns of ``sweep.csv``).
+
+    Examples
+    --------
+    >>> row_columns(["gpc.Np"])[:2]
+    [('gpc.Np', 'int'), ('overshoot_pct', 'float')]
+    """
+    from gpcdrive.exec.parquet import schema_kind  # noqa: PLC0415
+
+    cols = []
+    for k in keys:
+        sec, _, key = str(k).partition(".")
+        f = SCHEMA.get(sec, {}).get(key)
+        cols.append((str(k), schema_kind(f.kind) if f is not None else "json"))
+    cols += [(k, SUMMARY_KINDS.get(k, "float")) for k in SUMMARY_KEYS]
+    return [*cols, ("max_pole_magnitude", "float")]
+
+
 SETUP_S = 2e-4
 """Estimated set-up + verdict + metrics time of one scenario (s), for the automatic chunk
 size (measured: 0.1-0.2 ms per 1 s two-mass scenario in a sweep or a Monte-Carlo chunk,

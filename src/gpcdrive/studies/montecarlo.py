@@ -58,6 +58,12 @@ METRICS = ("max_pole_magnitude", "overshoot_pct", "settling_time_s", "peak_shaft
            "peak_current_A")
 """Figures of every row (worst over the steps)."""
 
+ROW_COLUMNS = (("index", "int"), *((k, "float") for k in CONTINUOUS),
+               ("extra_dead_time", "int"), ("noise_seed", "int"), ("stable", "bool"),
+               *((k, "float") for k in METRICS), ("violations", "strs"))
+"""``(column, kind)`` of a Monte-Carlo's rows (the columns of ``results.csv``; kinds of
+:data:`gpcdrive.exec.parquet.KINDS`)."""
+
 Z95 = 1.959963984540054
 """Two-sided 95 % normal quantile (scipy.stats.norm.ppf(0.975))."""
 

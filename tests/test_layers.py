@@ -28,6 +28,7 @@ LAYERS: dict[str, int] = {
     "sim": 4,
     "analysis": 5,
     "config": 6,  # builds the objects of the layers below from a TOML document
+    "batchrun": 6,  # the metrics of many runs without their signals (a batch's rows)
     "exec": 6,    # executors: beside the studies that fan out, below them
     "studies": 7, "tuner": 7, "ident": 7, "codegen": 7,
     "report": 8, "app": 8,

@@ -25,7 +25,8 @@ from collections import OrderedDict
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-from gpcdrive.config import SCHEMA, Config, batch_metrics, check_value, validate_overrides
+from gpcdrive.batchrun import batch_metrics
+from gpcdrive.config import SCHEMA, Config, check_value, validate_overrides
 from gpcdrive.design.gpc import GPCDesign
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec import Executor, LocalExecutor, Study, StudyRun, auto_chunk_size, run_study
@@ -173,7 +174,7 @@ def chunk_design(base_data: Mapping[str, Any], keys: Iterable[str]) -> GPCDesign
 
 
 PASS_SIZE = 64
-"""Scenarios set up, run and summarised per pass of :func:`gpcdrive.config.batch_metrics`
+"""Scenarios set up, run and summarised per pass of :func:`gpcdrive.batchrun.batch_metrics`
 (a task's scenarios go through it in groups of this size: the set-up of a group runs back to
 back, its memory stays small)."""
 
@@ -212,7 +213,7 @@ def scenario_rows(base_data: Mapping[str, Any], overrides: Sequence[Mapping[str,
                   keep_steps: bool = True, *,
                   design: GPCDesign | None = None) -> list[dict[str, Any]]:
     """:func:`scenario_metrics` of every override dict, in order, run in passes of
-    :data:`PASS_SIZE` through :func:`gpcdrive.config.batch_metrics` (the same rows).
+    :data:`PASS_SIZE` through :func:`gpcdrive.batchrun.batch_metrics` (the same rows).
 
     Examples
     --------

@@ -29,7 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from gpcdrive.config import Config, batch_metrics, objects_metrics
+from gpcdrive.batchrun import batch_metrics, objects_metrics
+from gpcdrive.config import Config
 from gpcdrive.cost import check_simulation
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec import Study, auto_chunk_size
@@ -191,7 +192,7 @@ def mc_task(payload: Mapping[str, Any], start: int, stop: int) -> list[dict[str,
     design = cached_design(nominal) if base["sim"]["controller"] == "gpc" else None
     drawn = None if base["sim"]["drive"] == "foc" else DrawnRuns(nominal, design)
     rows: list[dict[str, Any]] = []
-    for a in range(start, stop, PASS_SIZE):  # passes of objects_metrics (config)
+    for a in range(start, stop, PASS_SIZE):  # passes of objects_metrics (batchrun)
         idx = range(a, min(stop, a + PASS_SIZE))
         ps = [draw(dist, payload["seed"], i) for i in idx]
         if drawn is None:

@@ -20,20 +20,21 @@ from gpcdrive.cost import check_simulation
 
 if TYPE_CHECKING:
     from gpcdrive.config import Config
-    from gpcdrive.design.gpc import GPCDesign
 
 __all__ = ["batch_metrics", "objects_metrics"]
 
 
-def batch_metrics(runs: Sequence[tuple[Config, GPCDesign | None]]) -> list[dict[str, Any]]:
+def batch_metrics(runs: Sequence[tuple[Config, Any]]) -> list[dict[str, Any]]:
     """``[c.simulate(d).metrics() for c, d in runs]``, the same dicts, computed the way a batch
     needs them (:func:`objects_metrics` of each configuration's plant, controller and
     scenario; the FOC drive runs :meth:`~gpcdrive.config.Config.simulate`).
 
     Parameters
     ----------
-    runs : sequence of (Config, GPCDesign or None)
-        Each run's configuration and design (None: :meth:`Config.controller`'s choice).
+    runs : sequence of (Config, GPCDesign, PIController or None)
+        Each run's configuration and its GPC design (None: :meth:`Config.controller`'s
+        choice), or the configuration's own PI controller object
+        (``c.pi_controller()``, e.g. from a cache: :func:`gpcdrive.studies.batch.cached_pi`).
 
     Returns
     -------
@@ -48,13 +49,18 @@ def batch_metrics(runs: Sequence[tuple[Config, GPCDesign | None]]) -> list[dict[
     >>> batch_metrics([(c, None), (pi, None)]) == [c.metrics(), pi.metrics()]
     True
     """
+    from gpcdrive.design.gpc import GPCDesign  # noqa: PLC0415
+
     items: list[Any] = []
     for c, design in runs:
         if c["sim"]["drive"] == "foc":
             items.append(c.simulate(design).metrics())
             continue
         check_simulation(c)  # refuse runs beyond [limits] before any work
-        items.append((c.mechanics(), c.controller(design), c.scenario()))
+        # a controller object other than a design (a PI) is the run's controller itself
+        ctl = (c.controller(design) if design is None or isinstance(design, GPCDesign)
+               else design)
+        items.append((c.mechanics(), ctl, c.scenario()))
     return objects_metrics(items)
 
 

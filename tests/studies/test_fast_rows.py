@@ -163,3 +163,24 @@ def test_monte_carlo_rows_equal_the_full_path(ctl):
         assert mech == c.mechanics() and sc == c.scenario()
         full = judge(c.simulate(design).metrics(), pl["spec"])
         assert _same({k: r[k] for k in full}, full), r["index"]
+
+
+def test_pi_rows_use_one_cached_controller_and_equal_the_full_path():
+    from gpcdrive.studies.batch import cached_pi, scenario_config, scenario_rows
+
+    base = cfg.load(overrides=[*RUN, "sim.controller='pi'"])
+    overs = [{"plant.backlash_deg": b, "plant.c_T": k, "sim.seed": 1}
+             for b in (0.0, 2.52) for k in (1500.0, 1700.0)]
+    rows = scenario_rows(base.data, overs, True)
+    for o, r in zip(overs, rows, strict=True):
+        c = scenario_config(base.data, o)
+        full = c.simulate().metrics()  # a fresh PI controller, the whole result
+        assert _same({k: r[k] for k in full if k in r}, {k: full[k] for k in full if k in r})
+        assert _same(r["steps"], full["steps"])
+        pi = cached_pi(c)
+        fresh = c.pi_controller()
+        assert (pi.kp, pi.ki) == (fresh.kp, fresh.ki) and np.array_equal(pi.coef, fresh.coef)
+    # the gains follow the nominal plant: another c_T is another controller
+    c1, c2 = (scenario_config(base.data, o) for o in overs[:2])
+    assert cached_pi(c1) is not cached_pi(c2)
+    assert cached_pi(c1) is cached_pi(scenario_config(base.data, overs[2]))  # backlash only

@@ -190,9 +190,51 @@ def _row(overrides: Mapping[str, Any], m: Mapping[str, Any], keep_steps: bool
     return row
 
 
-def _with_design(c: Config, design: GPCDesign | None) -> tuple[Config, GPCDesign | None]:
+_pis: OrderedDict[str, Any] = OrderedDict()
+
+
+def _pi_key(c: Config) -> str:
+    """Everything :meth:`Config.pi_controller` depends on, as text (``repr``: exact)."""
+    p, ctl, s = c["plant"], c["control"], c["sim"]
+    bw = s["current_bandwidth_hz"] if s["current_loop"] == "first_order" else None
+    return repr((sorted(c["pi"].items()), [p[k] for k in ("J_drive", "J_load", "c_T", "d_T",
+                                                           "k_T")],
+                 ctl["fs"], ctl["dead_time"], ctl["i_max"], s["current_loop"], bw))
+
+
+def cached_pi(c: Config) -> Any:
+    """``c.pi_controller()`` through a per-process cache (thread-safe), keyed by everything it
+    depends on (``[pi]``, the nominal plant, sampling, dead time, current limit and loop):
+    a batch of PI runs builds its controller once, and the caches keyed by the controller
+    object (packed coefficients, the compiled linear verdict) apply to every run. The
+    simulation reads a controller's gains and filters, never its running state.
+
+    Examples
+    --------
+    >>> import gpcdrive.config as cfg
+    >>> c = cfg.load(overrides=["sim.controller='pi'"])
+    >>> cached_pi(c) is cached_pi(c.with_overrides({"sim.seed": 3}))
+    True
+    """
+    key = _pi_key(c)
+    with _designs_lock:
+        hit = _pis.get(key)
+        if hit is not None:
+            _pis.move_to_end(key)
+            return hit
+    pi = c.pi_controller()
+    with _designs_lock:
+        _pis[key] = pi
+        while len(_pis) > DESIGN_CACHE_SIZE:
+            _pis.popitem(last=False)
+    return pi
+
+
+def _with_design(c: Config, design: GPCDesign | None) -> tuple[Config, Any]:
+    """A run of :func:`gpcdrive.batchrun.batch_metrics`: the configuration and its controller
+    (the GPC design, or for ``sim.controller = "pi"`` on the two-mass drive the cached PI)."""
     if c["sim"]["controller"] != "gpc":
-        return c, None
+        return c, cached_pi(c) if c["sim"]["drive"] != "foc" else None
     return c, cached_design(c) if design is None else design
 
 

@@ -348,11 +348,20 @@ def main() -> None:
     in_spec = {"plant.backlash_deg": [0.0, 1.0, 2.52, 5.0], "sim.noise_std_rad_s": [0.0, 0.01],
                "sim.seed": list(range(max(1, n_in // 8)))}
     in_payload = {"base": base.data, "grid": in_spec, "keep_steps": False}
+    pi_base = base.with_overrides({"sim.controller": "pi"})
+    warm_up(pi_base)
+    pi_spec = {"plant.backlash_deg": [0.0, 1.0, 2.52, 5.0], "sim.J_load_ratio": [0.7, 1.3],
+               "sim.seed": list(range(max(1, n_in // 16)))}
+    pi_payload = {"base": pi_base.data, "grid": pi_spec, "keep_steps": False}
+    batch_task(pi_payload, 0, 2)
+    n_pi = n_in // 2
     inline = {"sweep chunk (backlash × noise × seed)": inline_kernel_share(
                   lambda: batch_task(in_payload, 0, n_in)),
               "Monte-Carlo chunk (every plant new)": inline_kernel_share(
-                  lambda: mc_task(mc_prof.payload, n_prof, 2 * n_prof))}
-    for k, n_k in zip(inline, (n_in, n_prof), strict=True):
+                  lambda: mc_task(mc_prof.payload, n_prof, 2 * n_prof)),
+              "PI sweep chunk (backlash × J_load × seed)": inline_kernel_share(
+                  lambda: batch_task(pi_payload, 0, n_pi))}
+    for k, n_k in zip(inline, (n_in, n_prof, n_pi), strict=True):
         inline[k]["scenarios"] = n_k
     prof = {"sweep over backlash (one linear loop)": setup_profile(
                 lambda: [scenario_metrics(base.data, {"plant.backlash_deg": 1e-3 * i}, False)

@@ -22,7 +22,7 @@ import json
 import math
 import threading
 from collections import OrderedDict
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 from gpcdrive.batchrun import batch_metrics
@@ -137,19 +137,25 @@ def _design_key(c: Config) -> str:
                  c["control"]["fs"], c["control"]["dead_time"], sorted(c["gpc"].items())))
 
 
+def _cached(cache: OrderedDict[str, Any], key: str, build: Callable[[], Any]) -> Any:
+    """``cache[key]``, built by ``build()`` on a miss; least recently used entries beyond
+    :data:`DESIGN_CACHE_SIZE` dropped (thread-safe: Dask runs tasks in threads)."""
+    with _designs_lock:
+        hit = cache.get(key)
+        if hit is not None:
+            cache.move_to_end(key)
+            return hit
+    value = build()
+    with _designs_lock:
+        cache[key] = value
+        while len(cache) > DESIGN_CACHE_SIZE:
+            cache.popitem(last=False)
+    return value
+
+
 def cached_design(c: Config) -> GPCDesign:
     """``c.design()`` through the per-process cache (thread-safe: Dask runs tasks in threads)."""
-    key = _design_key(c)
-    with _designs_lock:
-        d = _designs.get(key)
-        if d is not None:
-            _designs.move_to_end(key)
-            return d
-    d = c.design(warn_unstable=False)
-    with _designs_lock:
-        _designs[key] = d
-        while len(_designs) > DESIGN_CACHE_SIZE:
-            _designs.popitem(last=False)
+    d: GPCDesign = _cached(_designs, _design_key(c), lambda: c.design(warn_unstable=False))
     return d
 
 
@@ -216,18 +222,7 @@ def cached_pi(c: Config) -> Any:
     >>> cached_pi(c) is cached_pi(c.with_overrides({"sim.seed": 3}))
     True
     """
-    key = _pi_key(c)
-    with _designs_lock:
-        hit = _pis.get(key)
-        if hit is not None:
-            _pis.move_to_end(key)
-            return hit
-    pi = c.pi_controller()
-    with _designs_lock:
-        _pis[key] = pi
-        while len(_pis) > DESIGN_CACHE_SIZE:
-            _pis.popitem(last=False)
-    return pi
+    return _cached(_pis, _pi_key(c), c.pi_controller)
 
 
 def _with_design(c: Config, design: GPCDesign | None) -> tuple[Config, Any]:

@@ -148,27 +148,18 @@ def window_stats(w_ref: np.ndarray, w: np.ndarray, M_shaft: np.ndarray, i_sq_ref
     pm = abs(M_shaft[lo])
     pi = abs(i_sq_ref[lo])
     excess = sgn * (w[lo] - w_new)
-    if known_finite:
-        for k in range(lo, hi):  # maxima (of finite values any order gives the same maximum)
-            a = abs(M_shaft[k])
-            pm = a if a > pm else pm
-            a = abs(i_sq_ref[k])
-            pi = a if a > pi else pi
-            e = sgn * (w[k] - w_new)
-            excess = e if e > excess else excess
-    else:
-        for k in range(lo, hi):  # finiteness and maxima in one pass (the maxima count only
-            # if every value is finite)
-            if not (np.isfinite(w[k]) and np.isfinite(M_shaft[k])
-                    and np.isfinite(i_sq_ref[k])):
-                finite = False
-                break
-            a = abs(M_shaft[k])
-            pm = a if a > pm else pm
-            a = abs(i_sq_ref[k])
-            pi = a if a > pi else pi
-            e = sgn * (w[k] - w_new)
-            excess = e if e > excess else excess
+    for k in range(lo, hi):  # finiteness (unless known) and maxima in one pass: the maxima
+        # count only if every value is finite, and of finite values any order gives the same
+        if not known_finite and not (np.isfinite(w[k]) and np.isfinite(M_shaft[k])
+                                     and np.isfinite(i_sq_ref[k])):
+            finite = False
+            break
+        a = abs(M_shaft[k])
+        pm = a if a > pm else pm
+        a = abs(i_sq_ref[k])
+        pi = a if a > pi else pi
+        e = sgn * (w[k] - w_new)
+        excess = e if e > excess else excess
     out[W_FINITE] = 1.0 if finite else 0.0
     if not finite:
         return

@@ -40,7 +40,7 @@ Plant = TwoMassParams | NonlinearTwoMass | FOCDrive
 
 __all__ = ["Controller", "PackedRun", "Plant", "linear_loop", "linear_max_pole_magnitude",
            "pack_two_mass", "simulate", "scratch_signals", "simulate_two_mass",
-           "time_axis", "two_mass_signals"]
+           "time_axis"]
 
 
 @dataclass
@@ -253,47 +253,6 @@ def time_axis(n_steps: int, Ts: float) -> np.ndarray:
     return t
 
 
-def two_mass_signals(plant: TwoMassParams | NonlinearTwoMass, controller: Controller,
-                     scenario: Scenario, excitation: np.ndarray | None = None,
-                     out: np.ndarray | None = None) -> tuple[PackedRun, np.ndarray, float]:
-    """The raw closed-loop run of a two-mass plant: its packed arguments, the kernel's signal
-    array ``(N_SIG, n_steps)`` (rows :data:`~gpcdrive.sim.kernels.SIGNAL_NAMES`) and the
-    linear verdict's largest closed-loop pole magnitude. :func:`simulate_two_mass` wraps them
-    in a :class:`SimulationResult`; a batch that only keeps metrics reads them directly.
-
-    Parameters
-    ----------
-    plant : TwoMassParams or NonlinearTwoMass
-        The two-mass plant.
-    controller : GPCDesign, RST or PIController
-        The speed controller.
-    scenario : Scenario
-        The run.
-    excitation : ndarray, optional
-        Added to the speed controller's output, one value per period from k = 0 (A).
-    out : ndarray, optional
-        Signal array to overwrite (see :meth:`PackedRun.run`).
-
-    Returns
-    -------
-    (PackedRun, ndarray, float)
-        Packed arguments, signals, max |z| of :func:`linear_loop`.
-
-    Examples
-    --------
-    >>> import gpcdrive as g
-    >>> p = g.TwoMassParams.kiel2010()
-    >>> d = g.design_gpc(g.discretize(p, Ts=1 / 3000, d=1), g.GPCSettings())
-    >>> run, sig, mag = two_mass_signals(p, d, g.Scenario(t_end=0.1, steps=[(0.01, 45.0)]))
-    >>> sig.shape, bool(mag < 1.0)
-    ((9, 301), True)
-    """
-    run = pack_two_mass(plant, controller, scenario, excitation)
-    sig = run.run(out)
-    mag = linear_max_pole_magnitude(as_mechanics(plant).params, controller, scenario)
-    return run, sig, mag
-
-
 def simulate_two_mass(plant: TwoMassParams | NonlinearTwoMass, controller: Controller,
                       scenario: Scenario, excitation: np.ndarray | None = None
                       ) -> SimulationResult:
@@ -315,7 +274,8 @@ def simulate_two_mass(plant: TwoMassParams | NonlinearTwoMass, controller: Contr
     SimulationResult
         The recorded signals.
     """
-    run, out, mag = two_mass_signals(plant, controller, scenario, excitation)
+    run = pack_two_mass(plant, controller, scenario, excitation)
+    out = run.run()
     sig = dict(zip(sk.SIGNAL_NAMES, out, strict=True))
     return SimulationResult(
         t=np.arange(run.n_steps) * run.Ts, w_ref=sig["w_ref"], w_drive=sig["w_drive"],
@@ -323,7 +283,8 @@ def simulate_two_mass(plant: TwoMassParams | NonlinearTwoMass, controller: Contr
         i_sq_ref=sig["i_sq_ref"], twist=sig["twist"], Ts=run.Ts,
         config=run_record(plant, scenario),
         extra={"i_sq": sig["i_sq"], "M_load": sig["M_load"]},
-        linear_max_pole_magnitude=mag,
+        linear_max_pole_magnitude=linear_max_pole_magnitude(as_mechanics(plant).params,
+                                                            controller, scenario),
     )
 
 

@@ -30,7 +30,6 @@ from gpcdrive.plant.nonlinear import NonlinearTwoMass
 from gpcdrive.plant.two_mass import TwoMassParams
 from gpcdrive.schema import Field, fields_of, to_config_value
 from gpcdrive.schema import check_value as _check_value
-from gpcdrive.validate import check_positive
 
 if TYPE_CHECKING:  # the runtime imports are lazy (numba)
     from gpcdrive.control.pi import PIController
@@ -298,19 +297,39 @@ def validate_overrides(data: Mapping[str, Mapping[str, Any]],
     >>> validate_overrides(base, {"gpc.Np": 300})["gpc"]["Np"]
     300
     """
-    # the sections an override touches are copied; the others are shared with ``data``
-    # (documents are never modified in place: a batch copies one or two sections, not ten)
-    out: dict[str, dict[str, Any]] = dict(data)  # type: ignore[arg-type]  # read-only
-    copied: set[str] = set()
+    checked: dict[str, Any] = {}
     for k, v in overrides.items():
         sec, _, key = str(k).partition(".")
         if sec not in SCHEMA or key not in SCHEMA[sec] or "." in key:
             return validate(merge(data, [(sec, key, v)]))  # raises the standard error
+        checked[f"{sec}.{key}"] = check_value(f"{sec}.{key}", v, SCHEMA[sec][key])
+    out = apply_overrides(data, checked)
+    _cross_checks(out)
+    return out
+
+
+def apply_overrides(data: Mapping[str, Mapping[str, Any]],
+                    overrides: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """``data`` with the values ``{"section.key": value}`` set, **not checked**: for values
+    already checked (:func:`validate_overrides`) or known to be valid (a Monte-Carlo draw
+    inside a box whose corners were validated). The sections an override touches are copied;
+    the others are shared with ``data`` (documents are never modified in place).
+
+    Examples
+    --------
+    >>> base = validate({})
+    >>> out = apply_overrides(base, {"gpc.Np": 300})
+    >>> out["gpc"]["Np"], base["gpc"]["Np"], out["plant"] is base["plant"]
+    (300, 600, True)
+    """
+    out: dict[str, dict[str, Any]] = dict(data)  # type: ignore[arg-type]  # read-only
+    copied: set[str] = set()
+    for k, v in overrides.items():
+        sec, _, key = k.partition(".")
         if sec not in copied:
             out[sec] = dict(data[sec])
             copied.add(sec)
-        out[sec][key] = check_value(f"{sec}.{key}", v, SCHEMA[sec][key])
-    _cross_checks(out)
+        out[sec][key] = v
     return out
 
 
@@ -503,10 +522,8 @@ class Config:
         hit = _mechanics_cache.get(key)
         if hit is not None:
             return hit
-        # == NonlinearTwoMass(self.plant(), ...).with_load_ratio(ratio), built once
-        params = TwoMassParams(p["J_drive"], p["J_load"] * check_positive("ratio", ratio),
-                               p["c_T"], p["d_T"], p["k_T"])
-        m = NonlinearTwoMass(params, p["backlash_deg"], p["friction_coulomb_drive_Nm"],
+        m = NonlinearTwoMass(self.plant().with_load_ratio(ratio), p["backlash_deg"],
+                             p["friction_coulomb_drive_Nm"],
                              p["friction_viscous_drive_Nms"], p["friction_coulomb_load_Nm"],
                              p["friction_viscous_load_Nms"])
         _mechanics_cache[key] = m

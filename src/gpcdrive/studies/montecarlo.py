@@ -30,12 +30,11 @@ from typing import Any
 import numpy as np
 
 from gpcdrive.batchrun import batch_metrics, objects_metrics
-from gpcdrive.config import Config
+from gpcdrive.config import Config, apply_overrides
 from gpcdrive.cost import check_simulation
 from gpcdrive.errors import ConfigError
 from gpcdrive.exec import Study, auto_chunk_size
 from gpcdrive.plant.nonlinear import NonlinearTwoMass
-from gpcdrive.plant.two_mass import TwoMassParams
 from gpcdrive.sim.scenario import Scenario
 from gpcdrive.studies.batch import (
     PASS_SIZE,
@@ -43,7 +42,6 @@ from gpcdrive.studies.batch import (
     estimate_scenario_s,
     scenario_config,
 )
-from gpcdrive.validate import check_positive
 
 CONTINUOUS = ("J_load_ratio", "c_T_ratio", "d_T_ratio", "backlash_deg", "friction_coulomb_Nm",
               "friction_viscous_Nms", "noise_std_rad_s")
@@ -208,11 +206,11 @@ def mc_task(payload: Mapping[str, Any], start: int, stop: int) -> list[dict[str,
 class DrawnRuns:
     """The two-mass runs of drawn plants as objects: ``run(p)`` is
     ``(c.mechanics(), c.controller(design), c.scenario())`` of the configuration
-    ``c = scenario_config(base, scenario_overrides(base, p))`` — the same numbers, built from
-    the nominal objects without a configuration per scenario (the study checked the corners of
-    the distributions' box as whole configurations; each drawn value lies inside it, and the
-    objects check their own fields: the same declarations). The controller is one object for
-    every drawn plant (its caches, e.g. the compiled linear verdict, apply).
+    ``c = scenario_config(base, scenario_overrides(base, p))`` — the same numbers, with the
+    drawn values set without checking them again (the study checked the corners of the
+    distributions' box as whole configurations; each drawn value lies inside it, and the
+    mechanics check their own fields) and one controller object for every drawn plant (its
+    caches, e.g. the compiled linear verdict, apply).
 
     Parameters
     ----------
@@ -235,27 +233,13 @@ class DrawnRuns:
 
     def __init__(self, nominal: Config, design: Any) -> None:
         check_simulation(nominal)  # the drawn keys do not change the run's cost
-        self.plant = nominal["plant"]
-        self.sim = nominal["sim"]
-        self.dead_time = nominal["control"]["dead_time"]
+        self.base = nominal.data
         self.controller = nominal.controller(design)
-        sc = nominal.scenario()
-        self.values = {name: getattr(sc, name) for name in Scenario.__dataclass_fields__}
 
     def run(self, p: Mapping[str, Any]) -> tuple[NonlinearTwoMass, Any, Scenario]:
         """``(mechanics, controller, scenario)`` of the drawn parameters ``p``."""
-        pl = self.plant
-        ratio = self.sim["J_load_ratio"] * p["J_load_ratio"]  # as scenario_overrides
-        params = TwoMassParams(pl["J_drive"], pl["J_load"] * check_positive("ratio", ratio),
-                               pl["c_T"] * p["c_T_ratio"], pl["d_T"] * p["d_T_ratio"],
-                               pl["k_T"])
-        fc, fv = p["friction_coulomb_Nm"], p["friction_viscous_Nms"]
-        mech = NonlinearTwoMass(params, p["backlash_deg"], fc, fv, fc, fv)
-        sc = Scenario.from_checked(
-            {**self.values, "dead_time": self.dead_time + int(p["extra_dead_time"]),
-             "noise_std_rad_s": p["noise_std_rad_s"], "seed": p["noise_seed"]},
-            computed=("dead_time", "noise_std_rad_s", "seed"))
-        return mech, self.controller, sc
+        c = Config(apply_overrides(self.base, scenario_overrides(self.base, p)))
+        return c.mechanics(), self.controller, c.scenario()
 
 
 MAX_N = 10_000_000

@@ -192,6 +192,7 @@ def run_record(plant: Plant, scenario: Scenario) -> dict[str, dict[str, Any]]:
 
 _scratch = threading.local()
 _axes: dict[tuple[int, float], np.ndarray] = {}
+_axes_lock = threading.Lock()
 AXES_CACHE_SIZE = 64
 
 
@@ -247,9 +248,10 @@ def time_axis(n_steps: int, Ts: float) -> np.ndarray:
     if t is None:
         t = np.arange(key[0]) * key[1]
         t.flags.writeable = False
-        _axes[key] = t
-        while len(_axes) > AXES_CACHE_SIZE:
-            _axes.pop(next(iter(_axes)), None)
+        with _axes_lock:  # threads (Dask) insert and evict one at a time
+            _axes[key] = t
+            while len(_axes) > AXES_CACHE_SIZE:
+                _axes.pop(next(iter(_axes)), None)
     return t
 
 

@@ -1,6 +1,7 @@
 """Executors side by side: scenarios/s on 1 and 2 local workers and on a Dask cluster.
 
-``python benchmarks/bench_exec.py [--quick]`` measures, in one run on this machine:
+``python benchmarks/bench_exec.py [--quick] [--compare-src DIR]`` measures, in one run on this
+machine:
 
 * the single-run kernel rate (control steps/s of ``run_two_mass`` alone on single runs of
   an even sample of the batch's own 1 s scenarios, median of 3 passes) — the ceiling a
@@ -17,7 +18,10 @@
 * where the time of one scenario goes (profile of the set-up: validation, design lookup,
   packing, the linear verdict, metrics);
 * Monte-Carlo scenarios/s on the local executor (the default [sim] run of the preset) and a
-  projection of a 10⁶-scenario Monte-Carlo on a 100-core Dask cluster, assumptions stated.
+  projection of a 10⁶-scenario Monte-Carlo on a 100-core Dask cluster, assumptions stated;
+* with ``--compare-src DIR``: the kernel's share of in-process sweep, Monte-Carlo and PI sweep
+  chunks of another source tree and of this one, alternating in fresh processes
+  (``_chunk_share.py``): before and after, side by side in the same run.
 """
 
 from __future__ import annotations
@@ -253,6 +257,22 @@ def task_overhead(ex, n_tasks: int) -> dict:
             "cost_per_task_s": thr * ex.n_workers}
 
 
+def side_by_side(other_src: str, n: int, rounds: int) -> list[dict]:
+    """``_chunk_share.py`` in fresh processes, alternating the tree ``other_src`` and this
+    one, ``rounds`` times each (the same machine moments for both)."""
+    here = str(Path(__file__).resolve().parent)
+    this_src = str(Path(__file__).resolve().parents[1] / "src")
+    out = []
+    for _ in range(rounds):
+        for tree, src in (("other", other_src), ("this", this_src)):
+            env = {**os.environ, "PYTHONPATH": src}
+            r = subprocess.run([sys.executable, str(Path(here) / "_chunk_share.py"), str(n)],
+                               env=env, cwd=tempfile.gettempdir(), capture_output=True,
+                               text=True, check=True)
+            out.append({"tree": tree, **json.loads(r.stdout.strip().splitlines()[-1])})
+    return out
+
+
 def setup_profile(fn, top: tuple[str, str]) -> dict:
     """Share of the time of ``fn()`` (many scenarios, 1 process) in the kernel vs set-up,
     verdict and metrics; ``top`` is the profiled entry (file, function)."""
@@ -284,6 +304,11 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--worker-profiler", action="store_true",
                     help="keep the Dask workers' statistical profiler on (Dask's default)")
+    ap.add_argument("--compare-src", default=None, metavar="DIR",
+                    help="also measure the in-process chunks of another source tree (e.g. "
+                         "`git archive REV src | tar -x -C /tmp/old`, DIR=/tmp/old/src), "
+                         "alternating with this one: before/after side by side")
+    ap.add_argument("--compare-label", default="before", help="label of --compare-src")
     args = ap.parse_args()
     worker_env = {} if args.worker_profiler else WORKER_ENV
     n = 160 if args.quick else 2400
@@ -399,7 +424,11 @@ def main() -> None:
             "scheduler handles the task count easily (Dask: ~1 ms per task)",
             "no stragglers or lost workers (a lost worker's chunks are rerun: + one chunk "
             "time each)"]}
-    out = {"kernel_rate_steps_per_s": rate, "batch": rows, "task_overhead": over,
+    side = side_by_side(args.compare_src, 400 if args.quick else 2000,
+                        2 if args.quick else 3) if args.compare_src else []
+    out = {"side_by_side": {"label": args.compare_label, "src": args.compare_src,
+                            "rounds": side}, "kernel_rate_steps_per_s": rate,
+           "batch": rows, "task_overhead": over,
            "setup_profile_fraction": prof, "montecarlo": {
                "scenarios": mc_n, "wall_s": mc_wall, "scenarios_per_s": mc_n / mc_wall,
                "chunk_size": st.chunk_size}, "projection_1e6_on_100_cores": projection,
@@ -422,6 +451,11 @@ def main() -> None:
          ["chunk", "scenarios", "wall [s]", "kernel [s]", "kernel share"],
          [[k, v["scenarios"], v["wall_s"], v["kernel_s"], v["kernel_share_of_wall"]]
           for k, v in inline.items()]),
+        *([(f"Side by side: kernel share of in-process chunks, {args.compare_label} "
+            f"({args.compare_src}) and this tree, alternating rounds",
+            ["round", "tree", "sweep chunk", "Monte-Carlo chunk", "PI sweep chunk"],
+            [[i // 2 + 1, r["tree"], r["sweep"], r["montecarlo"], r["pi_sweep"]]
+             for i, r in enumerate(side)])] if side else []),
         ("Single-run kernel rate (ceiling per core, median of the runs above)",
          ["control steps/s"], [[rate]]),
         ("Per-task overhead (no-op chunk)", ["executor", "latency [ms]", "wall per task [ms]",
